@@ -11,10 +11,16 @@ import pytest
 from relational_helpers import box_faces, plane, rectangle, wall
 
 from objcat.errors import InputError
-from objcat.relational.aleph import PLANE_MODES, write_aleph
+from objcat.relational.aleph import (
+    OPTIONAL_PREDICATES,
+    PLANE_MODES,
+    background_text,
+    write_aleph,
+)
 from objcat.relational.describe import PREDICATES, describe
 from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import Fact, FactBase, fact_from_term, read_facts
+from objcat.relational.params import DescriptionParams
 from objcat.relational.prolog import Term, parse_terms, read_terms
 
 SWIPL = shutil.which("swipl")
@@ -165,7 +171,10 @@ def test_modes_determinations_and_settings_are_recorded(files):
     assert modes[0].args[:2] == ("h", 1)
     assert modes[0].args[2] == Term("box", (Term("+", ("planeset",)),))
     body = {t.args[2].functor for t in modes[1:]}
-    assert body >= {m.split("(")[0] for _, m in PLANE_MODES} | {"subset", "intersect"}
+    # optional predicates (size) get a mode only when the description made their facts
+    assert body >= {m.split("(")[0] for _, m in PLANE_MODES
+                    if m.split("(")[0] not in OPTIONAL_PREDICATES} | {"subset", "intersect"}
+    assert not body & set(OPTIONAL_PREDICATES)
     angle = next(t for t in modes if t.args[2].functor == "angle")
     assert angle.args[1] == "*" and angle.args[2].args[2] == Term("#", ("anglebin",))
     assert len(dets) == len(modes) - 1
@@ -197,3 +206,10 @@ def test_the_ilp_reader_reads_the_files(files, dataset):
     assert [m.key for m in loaded.body_modes()][:3] == [("member", 2), ("n_of_parts", 2),
                                                         ("distributed_along", 2)]
     assert len(loaded.positives) == sum(e.cls == "staircase" for e in data.examples)
+
+
+def test_size_mode_is_written_exactly_when_size_facts_exist():
+    plain = background_text("wall", describe([wall()]))
+    sized = background_text("wall", describe([wall()], DescriptionParams(size_centres=(1.0, 2.0))))
+    assert "size(+plane" not in plain and ":- dynamic" in plain and "size/2" in plain
+    assert ":- modeb(1, size(+plane, #sizebin))." in sized and "size(pl00_1,'2+-0.25')." in sized

@@ -153,3 +153,12 @@ def test_parameters_change_the_bins_and_are_validated():
 def test_empty_and_single_scene():
     assert len(describe([])) == 0
     assert not describe([wall()]).get("angle")
+
+
+def test_size_facts_only_when_size_bins_are_given():
+    # the 2 x 1 m wall: hull diameter sqrt(5) = 2.24 m -> the 2.25 bin, and 0.8 clamps
+    assert "size" not in attributes(describe([wall()]), "pl00_1")  # the paper's language
+    sized = DescriptionParams(size_centres=(0.25, 0.75, 1.25, 1.75, 2.25), size_tolerance=0.25)
+    assert attributes(describe([wall()], sized), "pl00_1")["size"] == "2.25+-0.25"
+    small = DescriptionParams(size_centres=(0.25, 0.75), size_tolerance=0.25)
+    assert attributes(describe([wall()], small), "pl00_1")["size"] == "0.75+-0.25"

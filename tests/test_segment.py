@@ -15,7 +15,13 @@ from objcat.errors import InputError
 from objcat.geometry.plane import hull_measures, plane_from_points
 from objcat.geometry.plane_attributes import hull_measures_fast, planes_from_labels
 from objcat.io import read_cloud, write_cloud
-from objcat.segment import KINECT_PARAMS, STEREO_PARAMS, SegmentationParams, segment_planes
+from objcat.segment import (
+    KINECT_FAR_PARAMS,
+    KINECT_PARAMS,
+    STEREO_PARAMS,
+    SegmentationParams,
+    segment_planes,
+)
 
 
 @pytest.fixture(scope="module")
@@ -209,3 +215,39 @@ def test_closed_form_smallest_eigenvector_matches_lapack():
         assert ok
         assert abs(np.dot(vec, np.linalg.eigh(cov)[1][:, 0])) > 1 - 1e-6
     assert not _smallest_eigenvector(1.0, 0.0, 0.0, 1.0, 0.0, 1.0)[0]  # isotropic
+
+
+def _fragmented_floor(drop_rows: range) -> Cloud:
+    """The box scene's floor with rows of pixels lost (grazing-angle dropout bands)."""
+    cloud, _ = box_on_floor(noise=0.0)
+    pts = cloud.points.copy()
+    pts[cloud.labels != FLOOR] = np.nan
+    for row in drop_rows:
+        pts[row:row + 2] = np.nan
+    return cloud.with_(points=pts)
+
+
+def test_merging_joins_coplanar_islands_of_one_plane():
+    cloud = _fragmented_floor(range(360, 480, 20))  # the floor 1.3-3 m away
+    islands = segment_planes(cloud, KINECT_PARAMS)
+    merged = segment_planes(cloud, dataclasses.replace(KINECT_PARAMS, merge_angle_deg=10.0))
+    assert len(islands.planes) >= 5
+    assert len(merged.planes) == 1
+    assert merged.planes[0].count == sum(p.count for p in islands.planes)
+    assert [p.index for p in merged.planes] == list(range(len(merged.planes)))
+
+
+def test_merging_keeps_parallel_planes_at_different_heights_apart():
+    # the right half 5 % deeper: parallel, adjacent, but not on one plane (a step edge)
+    cloud, _ = box_on_floor(noise=0.0)
+    pts = cloud.points.copy()
+    pts[:, 320:] *= 1.05
+    params = dataclasses.replace(KINECT_PARAMS, merge_angle_deg=10.0)
+    seg = segment_planes(cloud.with_(points=pts), params)
+    assert seg.labels[400, 100] != seg.labels[400, 540]
+
+
+def test_far_preset_merges_and_is_valid():
+    assert KINECT_FAR_PARAMS.merge_angle_deg > 0 and KINECT_PARAMS.merge_angle_deg == 0
+    with pytest.raises(InputError):
+        dataclasses.replace(KINECT_PARAMS, merge_angle_deg=-1.0)

@@ -40,6 +40,7 @@ from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import FactBase
 from objcat.relational.truth import NOT_A_CLASS, read_sidecar, sidecar_path
 from objcat.scenes.generate import ARENA, generate_scene, render_scene, scene_record, scene_rng
+from objcat.segment import KINECT_FAR_PARAMS
 from objcat.sensors.presets import get_sensor
 
 EXTRAS_FILE = "extras.json"
@@ -51,6 +52,10 @@ PAPER_CLASSES = ("staircase", "step", "wall", "box", "ramp")
 RAMPS = {"pitch_ramp": "ramp", "roll_ramp": "ramp"}
 """The paper's five arena classes: its 'pitch/roll ramp' is one class."""
 BUILD = BuildOptions(skip_classes=NOT_A_CLASS + ("clutter",))
+"""How real scene files (mOSD, at tabletop range) become examples."""
+ARENA_BUILD = replace(BUILD, segmentation=KINECT_FAR_PARAMS)
+"""How simulated arena scenes become examples: their objects stand 1.2-4 m from the
+Kinect, where the tabletop segmentation drops most far planes (KINECT_FAR_PARAMS)."""
 
 
 @dataclass(frozen=True)
@@ -233,7 +238,7 @@ def _cached(folder: Path, spec: dict) -> Dataset | None:
 
 
 def simulated_dataset(spec: SimulationSpec, folder: str | os.PathLike[str],
-                      executor: Executor | None = None, options: BuildOptions = BUILD
+                      executor: Executor | None = None, options: BuildOptions = ARENA_BUILD
                       ) -> Dataset:
     """The dataset of ``spec`` in ``folder`` (scenes in ``folder/scenes``), built once."""
     folder = Path(folder)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, RuleClassifier, Theory
 from objcat.ilp.terms import Struct, make_list
-from objcat.relational.aleph import PLANE_MODES, SUBSET_MODES, mode_signature
+from objcat.relational.aleph import PLANE_MODES, SUBSET_MODES, absent_optional, mode_signature
 from objcat.relational.facts import FactBase
 
 LEARN_SETTINGS = {"i": 2, "clauselength": 6, "minpos": 2, "noise": 0, "nodes": 1000}
@@ -92,6 +92,7 @@ def make_problems(facts: FactBase, sets: Sequence, labels: Sequence[str],
                   settings: dict | None = None, drop: Sequence[str] = (),
                   background: Sequence[Theory] = (), planes: bool = True) -> Problems:
     """``background`` theories (e.g. ``step``) become rules of the knowledge base."""
+    drop = tuple(drop) + tuple(p for p in absent_optional(facts) if p not in drop)
     kb = knowledge_base(facts, drop)
     for theory in background:
         theory.add_to(kb)

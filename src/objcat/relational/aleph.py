@@ -39,10 +39,22 @@ PLANE_MODES = (
     ("1", "ch_ratio(+plane, #ratiobin)"),
     ("1", "normal_spherical_theta(+plane, #thetabin)"),
     ("1", "normal_spherical_phi(+plane, #phibin)"),
+    ("1", "size(+plane, #sizebin)"),
     ("*", "angle(+plane, +plane, #anglebin)"),
     ("*", "dr_xy(+plane, +plane, #drelation)"),
     ("*", "dr_xz(+plane, +plane, #drelation)"),
 )
+OPTIONAL_PREDICATES = ("size",)
+"""Predicates beyond the paper's language, written only when the description made them
+(``DescriptionParams.size_centres``); their modes are left out otherwise."""
+
+
+def absent_optional(facts: FactBase) -> tuple[str, ...]:
+    """The optional predicates without facts in ``facts``: no modes for them."""
+    present = {p for p, _ in facts.signatures()}
+    return tuple(p for p in OPTIONAL_PREDICATES if p not in present)
+
+
 SUBSET_MODES = (
     ("*", "subset(-planeset, +planeset)"),
     ("1", "intersect(+planeset, +planeset)"),
@@ -104,7 +116,9 @@ def background_text(cls: str, facts: FactBase, *, subsets: bool = False,
     where a learned class such as ``step`` is then added as background by the learner).
     """
     head = format_atom(cls)
-    modes = PLANE_MODES + (SUBSET_MODES if subsets else ())
+    absent = absent_optional(facts)
+    plane_modes = tuple(m for m in PLANE_MODES if mode_signature(m[1])[0] not in absent)
+    modes = plane_modes + (SUBSET_MODES if subsets else ())
     lines = [f"% ALEPH background for class {cls} (objcat relational description).",
              ":- op(500, fy, #).", "", f":- modeh(1, {head}(+planeset)).", ""]
     lines += [f":- modeb({recall}, {mode})." for recall, mode in modes]
@@ -113,7 +127,8 @@ def background_text(cls: str, facts: FactBase, *, subsets: bool = False,
     lines += [""] + [f":- set({name}, {format_term(value)})." for name, value in settings]
     lines += ["", DEFINITIONS]
     present = set(facts.signatures())
-    missing = [f"{p}/{a}" for p, a in signatures[2:len(PLANE_MODES)] if (p, a) not in present]
+    missing = [f"{p}/{a}" for p, a in map(mode_signature, (m for _, m in PLANE_MODES[2:]))
+               if (p, a) not in present]
     if missing:  # a mode on a predicate without facts must fail, not raise
         lines += [f":- dynamic {', '.join(missing)}.", ""]
     body = "\n".join(lines) + "\n"

@@ -21,9 +21,9 @@ from objcat.relational.dataset import (
 )
 from objcat.relational.describe import describe, pair_rows, plane_rows
 from objcat.relational.params import DescriptionParams
-from objcat.segment import KINECT_PARAMS, STEREO_PARAMS, segment_planes
+from objcat.segment import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS, segment_planes
 
-PRESETS = {"kinect": KINECT_PARAMS, "stereo": STEREO_PARAMS}
+PRESETS = {"kinect": KINECT_PARAMS, "kinect-far": KINECT_FAR_PARAMS, "stereo": STEREO_PARAMS}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -100,7 +100,7 @@ def run_describe(args: argparse.Namespace) -> int:
         print(facts.to_prolog(), end="")
     else:
         print_table(plane_rows(facts), ["plane", "along", "ratio_xy", "ratio_yz", "ratio_xz",
-                                        "ch_ratio", "theta", "phi"])
+                                        "ch_ratio", "theta", "phi", "size"])
         print()
         print_table(pair_rows(facts), ["plane", "other", "angle", "dr_xy", "dr_xz"])
     return 0

@@ -20,7 +20,7 @@ from objcat.relational.params import DescriptionParams
 
 AXES = ("axisX", "axisY", "axisZ")
 PLANE_PREDICATES = ("plane", "distributed_along", "ratio_xy", "ratio_yz", "ratio_xz",
-                    "ch_ratio", "normal_spherical_theta", "normal_spherical_phi")
+                    "ch_ratio", "normal_spherical_theta", "normal_spherical_phi", "size")
 
 
 def spherical_angles(normals: np.ndarray, polar_cap_deg: float) -> tuple[np.ndarray, ...]:
@@ -46,6 +46,7 @@ def plane_measurements(planes: Sequence[Plane], params: DescriptionParams) -> di
         "ch_ratio": signed_ratio([p.hull_diameter for p in planes],
                                  [p.hull_width for p in planes], eps),
         "theta": theta, "phi": phi,
+        "size": np.array([p.hull_diameter for p in planes], dtype=np.float64),
     }
 
 
@@ -61,6 +62,8 @@ def plane_facts(planes: Sequence[Plane], params: DescriptionParams) -> list[Fact
                                                   params.normal_tolerance, period=360.0)
     binned["normal_spherical_phi"] = angle_bins(m["phi"], params.phi_centres,
                                                 params.normal_tolerance)
+    binned["size"] = (ratio_bins(m["size"], params.size_centres, params.size_tolerance)
+                      if params.size_centres else [None] * len(planes))
     facts = [Fact("plane", (pid,)) for pid in ids]
     facts += [Fact("distributed_along", (pid, AXES[a])) for pid, a in zip(ids, m["axis"],
                                                                           strict=True)]

@@ -49,6 +49,10 @@ class DescriptionParams:
         bins of the angle between two normals, 0-180 degrees (paper: fixed centres,
         +-15). The centres 0, 30, ..., 180 are ours; an angle farther than the
         tolerance from every centre gets no angle fact.
+    size_centres, size_tolerance:
+        (ours, not in the paper) bins of ``size(P, B)``, the plane's convex hull diameter
+        in metres (values beyond the outermost centres take them). Empty (the default):
+        no size facts, the paper's language, which has no absolute scale.
     adjacency_gap:
         (ours) two planes are adjacent, and get dr_xy/dr_xz facts, when their 3-D
         axis-aligned bounding boxes come within this many metres of each other on
@@ -68,6 +72,8 @@ class DescriptionParams:
     polar_cap_deg: float = 15.0
     angle_centres: tuple[float, ...] = _grid(0.0, 180.0, 30.0)
     angle_tolerance: float = 15.0
+    size_centres: tuple[float, ...] = ()
+    size_tolerance: float = 0.25
     adjacency_gap: float = 0.05
     dr_tolerance: float = 0.02
 
@@ -75,6 +81,8 @@ class DescriptionParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, tuple):
+                if f.name == "size_centres" and not value:
+                    continue  # optional predicate, off
                 if not value or list(value) != sorted(set(value)):
                     raise InputError(f.name, "must be a non-empty increasing list of centres")
                 object.__setattr__(self, f.name, tuple(float(v) for v in value))

@@ -8,11 +8,11 @@ from pathlib import Path
 from objcat.console import print_json, print_table, to_json
 from objcat.io.atomic import atomic_write_text
 from objcat.io.clouds import read_cloud
-from objcat.segment.params import KINECT_PARAMS, STEREO_PARAMS
+from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS
 from objcat.segment.region_growing import Segmentation, segment_planes
 from objcat.segment.render import render_segmentation
 
-PRESETS = {"kinect": KINECT_PARAMS, "stereo": STEREO_PARAMS}
+PRESETS = {"kinect": KINECT_PARAMS, "kinect-far": KINECT_FAR_PARAMS, "stereo": STEREO_PARAMS}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

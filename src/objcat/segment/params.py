@@ -46,6 +46,13 @@ class SegmentationParams:
         growing tolerance (dimensionless): rim normals are unreliable, so distance must be
         tighter there.
     eight_connected: organized clouds: grow over the 8-neighbourhood instead of 4.
+    merge_angle_deg: after growing, regions whose normals agree within this angle
+        (degrees), whose centroids lie on each other's plane and whose bounding boxes
+        nearly touch become one plane (:mod:`objcat.segment.merge`); 0 = no merging.
+    merge_distance: centroid-to-plane tolerance of merging as a fraction of the growing
+        distance tolerance at the centroid's depth (dimensionless).
+    merge_gap_m: largest gap between the bounding boxes of merged regions on every axis
+        (metres).
     """
 
     normal_scale_per_m: float = 6.0
@@ -64,6 +71,9 @@ class SegmentationParams:
     absorb_px: int = 8
     absorb_distance: float = 0.5
     eight_connected: bool = False
+    merge_angle_deg: float = 0.0
+    merge_distance: float = 0.5
+    merge_gap_m: float = 0.1
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -78,14 +88,15 @@ class SegmentationParams:
                 raise InputError(f.name, f"must be finite, got {value!r}")
             if f.type == "int" and int(value) != value:
                 raise InputError(f.name, f"must be a whole number, got {value!r}")
-            zero_ok = f.name in ("absorb_px", "distance_base_m", "normal_band")
+            zero_ok = f.name in ("absorb_px", "distance_base_m", "normal_band",
+                                 "merge_angle_deg", "merge_gap_m")
             if value < 0 or (value == 0 and not zero_ok):
                 raise InputError(f.name, f"must be {'>= 0' if zero_ok else '> 0'}, "
                                  f"got {value!r}")
         if self.normal_max_px < self.normal_min_px:
             raise InputError("normal_max_px", f"must be >= normal_min_px "
                              f"({self.normal_min_px}), got {self.normal_max_px}")
-        for name in ("angle_deg", "plane_angle_deg"):
+        for name in ("angle_deg", "plane_angle_deg", "merge_angle_deg"):
             if getattr(self, name) >= 90:
                 raise InputError(name, f"must be < 90 degrees, got {getattr(self, name)}")
         if self.knn < 3:
@@ -101,6 +112,20 @@ class SegmentationParams:
 
 KINECT_PARAMS = SegmentationParams()
 """Kinect / Xtion-class structured light at 0.5-3 m (640 x 480)."""
+
+KINECT_FAR_PARAMS = SegmentationParams(angle_deg=15.0, plane_angle_deg=40.0,
+                                       merge_angle_deg=10.0)
+"""Kinect at rescue-arena distances (objects 1-4 m away). Beyond about 2 m the disparity
+quantisation (3-5 cm depth steps) makes the plane a region refits from its first few
+pixels point anywhere, so the 20 degree plane-angle test stops regions early; they stay
+below ``min_region_size``, are dropped, and their points are lost for later regions
+(on a simulated wall 3 m away 76 % of its pixels). With a 40 degree plane test and
+15 degrees between neighbours, the share of visible arena object parts that become one
+plane rises from 48 to 84 % for boxes and from 37 to 79 % for walls (30 simulated arena
+scenes), while planes mixing two parts go from 2.4 to 5.4 %; the distance test still
+keeps regions on their plane. Grazing-angle dropout breaks a low step's tread into a dozen
+islands; merging coplanar neighbours (10 degrees) makes them one plane again (392 -> 327
+planes on the same scenes, no more mixed planes, step parts found 58 -> 67 %)."""
 
 STEREO_PARAMS = SegmentationParams(
     normal_scale_per_m=8.0, normal_min_px=3, normal_max_px=16, max_depth_change=0.03,

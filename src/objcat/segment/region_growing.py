@@ -37,6 +37,7 @@ from objcat.errors import InputError
 from objcat.geometry.normals import SURFEL_CHANNELS, knn_surfels, organized_surfels
 from objcat.geometry.plane import Plane
 from objcat.geometry.plane_attributes import planes_from_labels
+from objcat.segment.merge import merge_coplanar
 from objcat.segment.params import KINECT_PARAMS, SegmentationParams
 
 FREE = -1  # no region
@@ -409,6 +410,11 @@ def segment_planes(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS,
         labels = labels.reshape(cloud.shape)
     t_grow = clock()
     planes = planes_from_labels(points, labels, scene)
+    if params.merge_angle_deg > 0:
+        merged = merge_coplanar(labels, planes, params)
+        if merged is not labels:
+            labels = merged
+            planes = planes_from_labels(points, labels, scene)
     t_end = clock()
     timings = {
         "normals": (t_normals - start) * 1e3,
