@@ -210,6 +210,7 @@ class KnowledgeBase:
         self.rules: dict[tuple[str, int], list[tuple]] = {}
         self._memo: dict = {}
         self._indexes: dict = {}
+        self._probes: dict = {}     # objcat.ilp.probes' relations keyed by literal pattern
 
     # ---- building
     def add_fact(self, term) -> None:
@@ -218,11 +219,13 @@ class KnowledgeBase:
         self._fact_rows.setdefault(key, []).append(tuple(self.symbols.intern(a) for a in args))
         self._facts.pop(key, None)
         self._memo.clear()
+        self._probes.clear()
 
     def declare(self, key: tuple[str, int]) -> None:
         """``:- dynamic p/n``: p is defined (and fails) even without facts."""
         self._fact_rows.setdefault(key, [])
         self._facts.pop(key, None)
+        self._probes.clear()
 
     def add_rule(self, head, body: Sequence) -> None:
         key = indicator(head)
@@ -230,6 +233,7 @@ class KnowledgeBase:
             return        # our built-in replaces a file's own definition (same semantics)
         self.rules.setdefault(key, []).append((head, tuple(body)))
         self._memo.clear()
+        self._probes.clear()
         self._check_recursion(key)
 
     def add_clause(self, head, body: Sequence = ()) -> None:

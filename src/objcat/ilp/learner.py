@@ -25,6 +25,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from objcat.ilp.engine import KnowledgeBase, Table
+from objcat.ilp.probes import (
+    Arena,
+    Probe,
+    Rows,
+    _first_rows,
+    child_counts,
+    hit_rows,
+    join_rows,
+    make_probe,
+)
 from objcat.ilp.problem import Mode, Problem, Settings
 from objcat.ilp.terms import Struct, Var
 from objcat.ilp.theory import Rule, Theory
@@ -154,51 +164,40 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
            settings: Settings, on_node: Callable[[int], None] | None = None) -> SearchResult:
     """Best-first branch-and-bound over clauses from ``bottom``, scored on ``examples``.
 
-    A child is scored by an existence test on its parent's binding table (no rows are
-    built); its own table is built only if it is taken from the open list, from the
-    longest cached prefix of its body.
+    All children of a node are scored in one compiled pass over its binding table (an
+    existence test per child, no rows built, see ``objcat.ilp.probes``); a child's own
+    table is built only if it is taken from the open list, from the longest cached
+    prefix of its body.
     """
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
     lits = bottom.literals
     n_ex = len(examples)
+    is_pos = np.ascontiguousarray(is_pos, dtype=np.bool_)
 
-    def counts(ex: np.ndarray) -> tuple[int, int]:
-        hit = np.zeros(n_ex, dtype=bool)
-        hit[ex] = True
-        p = int(np.count_nonzero(hit & is_pos))
-        return p, int(np.count_nonzero(hit)) - p
-
-    root = kb.head_table(bottom.head, examples).project(need[0])
-    tables = _TableCache(kb, root, lits, need)
+    root = Rows.of(kb.head_table(bottom.head, examples).project(need[0]))
+    tables = _TableCache(kb, root, lits, need, is_pos)
     best = SearchResult(None, 1, 0, score(ev, 1, 0, 1), 0)
-    p, n = counts(root.ex)
+    hit = np.zeros(n_ex, dtype=bool)
+    hit[root.m[:, 0]] = True
+    p = int(np.count_nonzero(hit & is_pos))
+    n = int(np.count_nonzero(hit)) - p
     nodes = 1
     if acceptable(settings, p, n) and score(ev, p, n, 1) > best.score:
         best = SearchResult((), p, n, score(ev, p, n, 1), nodes)
-    heap = [(-score(ev, p, n, 1), 1, 0, (), frozenset(root.cols), p, n)]
+    heap = [(-score(ev, p, n, 1), 1, 0, (), frozenset(root.vars), p, n)]
     tie = 1
     while heap and nodes < settings.nodes:
         _, length, _, body, bound, p, n = heapq.heappop(heap)
         if score(ev, p, 0, length + 1) <= best.score or n == 0 or p < settings.minpos:
             continue
-        table, deferred = tables.get(body)
-        scopes = {(): table}     # the table joined with the deferred literals a child reads
         start = body[-1] + 1 if body else 0
-        for k in range(start, len(lits)):
-            if not lits[k].inputs <= bound:
-                continue
-            uses = tuple(d for d in deferred
-                         if lits[d].outputs & (lits[k].inputs | lits[k].outputs))
-            scope = scopes.get(uses)
-            if scope is None:
-                scope = table
-                for d in uses:
-                    scope = kb.join(scope, lits[d].literal)
-                scopes[uses] = scope
-            cp, cn = counts(scope.ex[kb.exists(scope, lits[k].literal)])
+        children = [k for k in range(start, len(lits)) if lits[k].inputs <= bound]
+        if not children:
+            continue
+        clen = length + 1
+        for k, (cp, cn) in zip(children, tables.child_counts(body, children), strict=True):
             nodes += 1
-            clen = length + 1
             cbody = body + (k,)
             cscore = score(ev, cp, cn, clen)
             if acceptable(settings, cp, cn) and cscore > best.score:
@@ -217,7 +216,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
 
 
 class _TableCache:
-    """Binding tables of recently expanded clauses (bounded in rows).
+    """Binding tables of recently expanded clauses (bounded in rows), and child scoring.
 
     A body literal whose outputs no later body literal uses is applied as an existence
     filter, not a join (its outputs stay unbound: *deferred*); a refinement that uses
@@ -226,10 +225,75 @@ class _TableCache:
     needed where a later literal reads them).
     """
 
-    def __init__(self, kb: KnowledgeBase, root: Table, lits, need, max_rows: int = 2_000_000):
+    def __init__(self, kb: KnowledgeBase, root: Rows, lits, need, is_pos: np.ndarray,
+                 max_rows: int = 2_000_000):
         self.kb, self.lits, self.need, self.max_rows = kb, lits, need, max_rows
-        self.cache: dict[tuple, Table] = {((), ()): root}
+        self.is_pos = is_pos
+        self.cache: dict[tuple, Rows] = {((), ()): root}
         self.rows = len(root)
+        self.arena = Arena()
+        self.probes: dict = {}
+
+    def probe(self, k: int, rows: Rows) -> Probe | None:
+        """Literal k's probe for tables over ``rows.vars`` (ground-fact probes memoised)."""
+        lit = self.lits[k]
+        bound = frozenset(v for v in lit.inputs | lit.outputs if v in rows.vars)
+        found = self.probes.get((k, bound))
+        if found is None:
+            found = make_probe(self.kb, lit.literal, rows)
+            if found is not None and found.distinct:      # ground facts: fixed answers
+                self.probes[(k, bound)] = found
+        return found
+
+    def filter(self, rows: Rows, k: int) -> Rows:
+        probe = self.probe(k, rows)
+        if probe is None:
+            table = rows.table()
+            return rows.take(self.kb.exists(table, self.lits[k].literal))
+        return hit_rows(rows, probe)
+
+    def join(self, rows: Rows, k: int) -> Rows:
+        probe = self.probe(k, rows)
+        if probe is None:
+            return Rows.of(self.kb.join(rows.table(), self.lits[k].literal))
+        joined = join_rows(rows, probe)
+        if not probe.distinct and probe.free:
+            joined = Rows(joined.m[_first_rows(joined.m)], joined.vars)
+        return joined
+
+    def child_counts(self, body: tuple[int, ...], children: list[int]) -> list:
+        """(P, N) of ``body`` plus each child literal, in the order of ``children``."""
+        table, deferred = self.get(body)
+        scopes: dict[tuple, list[int]] = {}
+        for i, k in enumerate(children):
+            used = self.lits[k].inputs | self.lits[k].outputs
+            uses = tuple(d for d in deferred if self.lits[d].outputs & used)
+            scopes.setdefault(uses, []).append(i)
+        out = [None] * len(children)
+        for uses, members in scopes.items():
+            scope = table
+            for d in uses:
+                scope = self.join(scope, d)
+            fast, probes = [], []
+            for i in members:
+                probe = self.probe(children[i], scope)
+                if probe is None:
+                    hit = self.kb.exists(scope.table(), self.lits[children[i]].literal)
+                    out[i] = self._counts(scope.m[hit, 0])
+                else:
+                    fast.append(i)
+                    probes.append(probe)
+            if probes:
+                counts = child_counts(scope, probes, self.arena, self.is_pos).tolist()
+                for i, c in zip(fast, counts, strict=True):
+                    out[i] = c
+        return out
+
+    def _counts(self, ex: np.ndarray) -> tuple[int, int]:
+        hit = np.zeros(len(self.is_pos), dtype=bool)
+        hit[ex] = True
+        p = int(np.count_nonzero(hit & self.is_pos))
+        return p, int(np.count_nonzero(hit)) - p
 
     def deferrable(self, body: tuple[int, ...]) -> tuple[bool, ...]:
         used = [frozenset()] * len(body)
@@ -241,7 +305,7 @@ class _TableCache:
         return tuple(bool(self.lits[k].outputs) and not (self.lits[k].outputs & used[j])
                      for j, k in enumerate(body))
 
-    def get(self, body: tuple[int, ...]) -> tuple[Table, list[int]]:
+    def get(self, body: tuple[int, ...]) -> tuple[Rows, list[int]]:
         flags = self.deferrable(body)
         cut = len(body)
         while (body[:cut], flags[:cut]) not in self.cache:
@@ -250,16 +314,16 @@ class _TableCache:
         keep = frozenset().union(*(self.lits[k].inputs for k, f in
                                    zip(body[:cut], flags[:cut], strict=True) if f))
         for j in range(cut, len(body)):
-            k, lit = body[j], self.lits[body[j]].literal
+            k = body[j]
             if flags[j]:      # its inputs must survive projection until it is joined
-                table = table.take(np.flatnonzero(self.kb.exists(table, lit)))
+                table = self.filter(table, k)
                 keep = keep | self.lits[k].inputs
             else:
-                table = self.kb.join(table, lit).project(self.need[k + 1] | keep)
+                table = self.join(table, k).project(self.need[k + 1] | keep)
             self._put((body[:j + 1], flags[:j + 1]), table)
         return table, [k for k, f in zip(body, flags, strict=True) if f]
 
-    def _put(self, key: tuple, table: Table) -> None:
+    def _put(self, key: tuple, table: Rows) -> None:
         while self.rows + len(table) > self.max_rows and len(self.cache) > 1:
             oldest = next(k for k in self.cache if k[0])
             self.rows -= len(self.cache.pop(oldest))

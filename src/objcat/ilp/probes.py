@@ -1,0 +1,312 @@
+"""Compiled literal tests for the search: one numba pass scores all children of a node.
+
+The search asks two things of a literal over a binding table, millions of times: which
+examples have a row for which the literal has a solution (a child's coverage), and the
+rows extended by its solutions (the table of a clause taken from the open list). Both
+only need the literal's relation restricted to its constants and keyed by the values of
+its bound variables, so a *probe* holds exactly that: the keys (up to three symbol ids
+packed into one int64) sorted once, and the free variables' values in the same order.
+Probes of ground-fact predicates depend only on the literal's pattern (constants, which
+argument positions share a variable, which are bound) and are cached by the knowledge
+base across searches; probes of built-ins and background rules are rebuilt when their
+answer store grows. Tables here are ``Rows``: one int64 matrix whose column 0 is the
+example index (rows grouped by example, in example order) and one column per variable.
+Literals a probe cannot express (negation, arithmetic tests, more than three bound
+variables, symbol ids above 2**21) fall back to the general engine (same answers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from objcat.ilp.engine import BUILTINS, TESTS, KnowledgeBase, Table, _is_neg, _unique_rows
+from objcat.ilp.terms import Struct, Var
+
+KEY_BITS = 21          # symbol ids below 2**21 pack three to an int64 key
+MAX_KEY_VARS = 3
+
+
+@dataclass
+class Rows:
+    """Bindings: ``m[r, 0]`` is row r's example, ``m[r, 1 + j]`` the value of ``vars[j]``."""
+
+    m: np.ndarray
+    vars: tuple[Var, ...]
+
+    def __len__(self) -> int:
+        return len(self.m)
+
+    @classmethod
+    def of(cls, table: Table) -> Rows:
+        names = tuple(table.cols)
+        m = np.empty((len(table), 1 + len(names)), dtype=np.int64)
+        m[:, 0] = table.ex
+        for j, var in enumerate(names):
+            m[:, 1 + j] = table.cols[var]
+        return cls(m, names)
+
+    def table(self) -> Table:
+        return Table(self.m[:, 0], {v: self.m[:, 1 + j] for j, v in enumerate(self.vars)})
+
+    def column(self, var: Var) -> int:
+        return 1 + self.vars.index(var)
+
+    def take(self, mask: np.ndarray) -> Rows:
+        return Rows(self.m[mask], self.vars)
+
+    def project(self, keep: frozenset) -> Rows:
+        """Only the variables in ``keep``, duplicate rows dropped (first kept, order kept)."""
+        names = tuple(v for v in self.vars if v in keep)
+        if names == self.vars:
+            return self
+        m = self.m[:, [0] + [self.column(v) for v in names]]
+        if len(m) > 1:
+            m = m[_first_rows(m)]
+        return Rows(np.ascontiguousarray(m), names)
+
+
+def _first_rows(m: np.ndarray) -> np.ndarray:
+    """Sorted indices of the first occurrence of each distinct row of ``m``."""
+    if m.shape[1] <= MAX_KEY_VARS and (not m.size or int(m.max()) < 2 ** KEY_BITS):
+        _, first = np.unique(_pack(m), return_index=True)
+        return np.sort(first)
+    return _unique_rows(m)
+
+
+def _pack(values: np.ndarray) -> np.ndarray:
+    """One int64 per row of up to three ids below 2**21 (first column most significant)."""
+    key = np.zeros(len(values), dtype=np.int64)
+    for j in range(values.shape[1]):
+        key = (key << KEY_BITS) | values[:, j]
+    return key
+
+
+@dataclass
+class Probe:
+    """A literal's relation keyed by its bound variables (``bound``, in key order)."""
+
+    bound: tuple[Var, ...]
+    free: tuple[Var, ...]
+    keys: np.ndarray       # sorted
+    outs: np.ndarray       # (len(keys), len(free)): the free variables' values
+    distinct: bool         # no two solutions agree on bound and free variables
+
+
+_EMPTY = np.zeros(0, dtype=np.int64)
+
+
+def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
+    """The probe of ``literal`` for tables binding ``rows.vars`` (None: use the engine)."""
+    if _is_neg(literal) or not isinstance(literal, Struct | str):
+        return None
+    key = (literal, 0) if isinstance(literal, str) else (literal.functor, len(literal.args))
+    if key in TESTS:
+        return None
+    args = literal.args if isinstance(literal, Struct) else ()
+    pattern, bound, free = [], [], []
+    for arg in args:
+        if isinstance(arg, Var):
+            group = bound if arg in rows.vars else free
+            if arg not in group:
+                group.append(arg)
+            pattern.append(("b" if group is bound else "f", group.index(arg)))
+        else:
+            if not _ground_atomic(arg):
+                return None
+            sid = kb.symbols.lookup(arg)
+            if sid is None and key not in BUILTINS:
+                return Probe(tuple(bound), tuple(free), _EMPTY, np.zeros((0, 0), np.int64),
+                             True)
+            pattern.append(("c", sid))
+    if len(bound) > MAX_KEY_VARS or len(kb.symbols) >= 2 ** KEY_BITS:
+        return None
+    if not kb.defined(key):
+        return Probe(tuple(bound), tuple(free), _EMPTY, np.zeros((0, len(free)), np.int64),
+                     True)
+    facts_only = key not in BUILTINS and key not in kb.rules
+    cache_key = (key, tuple(pattern))
+    if facts_only:
+        found = kb._probes.get(cache_key)
+        if found is None:
+            rel = kb.relation(key, (), np.zeros((0, 0), np.int64))
+            found = kb._probes[cache_key] = (rel, *_probe_arrays(rel, pattern, len(free)))
+        return Probe(tuple(bound), tuple(free), found[1], found[2], True)
+    inpos, invals = [], []
+    for pos, (kind, ref) in enumerate(pattern):
+        if kind == "b":
+            inpos.append(pos)
+            invals.append(rows.m[:, rows.column(bound[ref])])
+        elif kind == "c":
+            inpos.append(pos)
+            invals.append(np.full(len(rows), kb.symbols.intern(args[pos]), dtype=np.int64))
+    left = np.stack(invals, axis=1) if invals else np.zeros((len(rows), 0), np.int64)
+    rel = kb.relation(key, tuple(inpos), left)
+    if len(kb.symbols) >= 2 ** KEY_BITS:      # the built-in interned new lists
+        return None
+    pattern = [("c", kb.symbols.intern(args[p])) if k == "c" and r is None else (k, r)
+               for p, (k, r) in enumerate(pattern)]
+    found = kb._probes.get(cache_key)
+    if found is None or found[0] is not rel:
+        found = kb._probes[cache_key] = (rel, *_probe_arrays(rel, pattern, len(free)))
+    return Probe(tuple(bound), tuple(free), found[1], found[2], False)
+
+
+def _ground_atomic(arg) -> bool:
+    return not isinstance(arg, Struct) or all(_ground_atomic(a) and not isinstance(a, Var)
+                                              for a in arg.args)
+
+
+def _probe_arrays(rel: np.ndarray, pattern, n_free: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted keys of the bound variables and the free values, for rows matching pattern."""
+    keep = np.ones(len(rel), dtype=bool)
+    first: dict = {}
+    for pos, (kind, ref) in enumerate(pattern):
+        if kind == "c":
+            keep &= rel[:, pos] == ref
+        elif (kind, ref) in first:
+            keep &= rel[:, pos] == rel[:, first[(kind, ref)]]
+        else:
+            first[(kind, ref)] = pos
+    sel = rel[keep]
+    n_bound = sum(1 for kind, _ in first if kind == "b")
+    bound_pos = [first[("b", j)] for j in range(n_bound)]
+    keys = _pack(sel[:, bound_pos])
+    order = np.argsort(keys, kind="stable")
+    outs = sel[order][:, [first[("f", j)] for j in range(n_free)]]
+    return keys[order], np.ascontiguousarray(outs)
+
+
+class Arena:
+    """The keys of every probe a search uses, in one array the kernels index by offset."""
+
+    def __init__(self):
+        self.data = np.zeros(1024, dtype=np.int64)
+        self.size = 0
+        self.slots: dict[int, tuple[np.ndarray, int]] = {}
+
+    def slot(self, keys: np.ndarray) -> int:
+        found = self.slots.get(id(keys))
+        if found is not None and found[0] is keys:
+            return found[1]
+        if self.size + len(keys) > len(self.data):
+            grown = np.zeros(max(2 * len(self.data), self.size + len(keys)), dtype=np.int64)
+            grown[:self.size] = self.data[:self.size]
+            self.data = grown
+        at = self.size
+        self.data[at:at + len(keys)] = keys
+        self.size += len(keys)
+        self.slots[id(keys)] = (keys, at)
+        return at
+
+
+def child_counts(rows: Rows, probes: list[Probe], arena: Arena,
+                 is_pos: np.ndarray) -> np.ndarray:
+    """(positives, negatives) covered by each probe's literal added to ``rows``."""
+    cols = np.zeros((len(probes), MAX_KEY_VARS), dtype=np.int64)
+    ncols = np.zeros(len(probes), dtype=np.int64)
+    start = np.zeros(len(probes), dtype=np.int64)
+    stop = np.zeros(len(probes), dtype=np.int64)
+    for i, probe in enumerate(probes):
+        ncols[i] = len(probe.bound)
+        cols[i, :ncols[i]] = [rows.column(v) for v in probe.bound]
+        start[i] = arena.slot(probe.keys)
+        stop[i] = start[i] + len(probe.keys)
+    return _count_hits(rows.m, is_pos, cols, ncols, start, stop, arena.data)
+
+
+def hit_rows(rows: Rows, probe: Probe) -> Rows:
+    """The rows for which the probe's literal has a solution (free variables not added)."""
+    cols = np.array([rows.column(v) for v in probe.bound], dtype=np.int64)
+    return rows.take(_hit_mask(rows.m, cols, probe.keys))
+
+
+def join_rows(rows: Rows, probe: Probe) -> Rows:
+    """Every row extended by each solution's free variables (row order kept)."""
+    if not probe.free:
+        return hit_rows(rows, probe)
+    cols = np.array([rows.column(v) for v in probe.bound], dtype=np.int64)
+    return Rows(_join(rows.m, cols, probe.keys, probe.outs), rows.vars + probe.free)
+
+
+@njit(cache=True, inline="always")
+def _row_key(m, r, cols, n):
+    key = 0
+    for j in range(n):
+        key = (key << KEY_BITS) | m[r, cols[j]]
+    return key
+
+
+@njit(cache=True, inline="always")
+def _lower(data, lo, hi, key):
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if data[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _count_hits(m, is_pos, cols, ncols, start, stop, data):
+    out = np.zeros((len(ncols), 2), dtype=np.int64)
+    seen = np.full(len(is_pos), -1, dtype=np.int64)
+    for i in range(len(ncols)):
+        lo0, hi0 = start[i], stop[i]
+        if lo0 == hi0:
+            continue
+        c = cols[i]
+        n = ncols[i]
+        for r in range(m.shape[0]):
+            e = m[r, 0]
+            if seen[e] == i:
+                continue
+            key = _row_key(m, r, c, n)
+            at = _lower(data, lo0, hi0, key)
+            if at < hi0 and data[at] == key:
+                seen[e] = i
+                if is_pos[e]:
+                    out[i, 0] += 1
+                else:
+                    out[i, 1] += 1
+    return out
+
+
+@njit(cache=True)
+def _hit_mask(m, cols, keys):
+    mask = np.zeros(m.shape[0], dtype=np.bool_)
+    n = len(cols)
+    if len(keys) == 0:
+        return mask
+    for r in range(m.shape[0]):
+        key = _row_key(m, r, cols, n)
+        at = _lower(keys, 0, len(keys), key)
+        mask[r] = at < len(keys) and keys[at] == key
+    return mask
+
+
+@njit(cache=True)
+def _join(m, cols, keys, outs):
+    n = len(cols)
+    lo = np.empty(m.shape[0], dtype=np.int64)
+    hi = np.empty(m.shape[0], dtype=np.int64)
+    total = 0
+    for r in range(m.shape[0]):
+        key = _row_key(m, r, cols, n)
+        lo[r] = _lower(keys, 0, len(keys), key)
+        hi[r] = _lower(keys, lo[r], len(keys), key + 1)
+        total += hi[r] - lo[r]
+    width = m.shape[1]
+    out = np.empty((total, width + outs.shape[1]), dtype=np.int64)
+    at = 0
+    for r in range(m.shape[0]):
+        for s in range(lo[r], hi[r]):
+            for j in range(width):
+                out[at, j] = m[r, j]
+            for j in range(outs.shape[1]):
+                out[at, width + j] = outs[s, j]
+            at += 1
+    return out
