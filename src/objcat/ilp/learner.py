@@ -233,14 +233,15 @@ class _TableCache:
         self.rows = len(root)
         self.arena = Arena()
         self.probes: dict = {}
+        self.uses = [lit.inputs | lit.outputs for lit in lits]
+        self.flags: dict = {}
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (ground-fact probes memoised)."""
-        lit = self.lits[k]
-        bound = frozenset(v for v in lit.inputs | lit.outputs if v in rows.vars)
+        bound = self.uses[k].intersection(rows.index)
         found = self.probes.get((k, bound))
         if found is None:
-            found = make_probe(self.kb, lit.literal, rows)
+            found = make_probe(self.kb, self.lits[k].literal, rows)
             if found is not None and found.distinct:      # ground facts: fixed answers
                 self.probes[(k, bound)] = found
         return found
@@ -266,8 +267,8 @@ class _TableCache:
         table, deferred = self.get(body)
         scopes: dict[tuple, list[int]] = {}
         for i, k in enumerate(children):
-            used = self.lits[k].inputs | self.lits[k].outputs
-            uses = tuple(d for d in deferred if self.lits[d].outputs & used)
+            used = self.uses[k]
+            uses = tuple(d for d in deferred if not self.lits[d].outputs.isdisjoint(used))
             scopes.setdefault(uses, []).append(i)
         out = [None] * len(children)
         for uses, members in scopes.items():
@@ -296,6 +297,12 @@ class _TableCache:
         return p, int(np.count_nonzero(hit)) - p
 
     def deferrable(self, body: tuple[int, ...]) -> tuple[bool, ...]:
+        found = self.flags.get(body)
+        if found is None:
+            found = self.flags[body] = self._deferrable(body)
+        return found
+
+    def _deferrable(self, body: tuple[int, ...]) -> tuple[bool, ...]:
         used = [frozenset()] * len(body)
         acc: frozenset = frozenset()
         for j in range(len(body) - 1, -1, -1):

@@ -17,7 +17,7 @@ variables, symbol ids above 2**21) fall back to the general engine (same answers
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -35,6 +35,10 @@ class Rows:
 
     m: np.ndarray
     vars: tuple[Var, ...]
+    index: dict = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        self.index = {v: 1 + j for j, v in enumerate(self.vars)}
 
     def __len__(self) -> int:
         return len(self.m)
@@ -52,7 +56,7 @@ class Rows:
         return Table(self.m[:, 0], {v: self.m[:, 1 + j] for j, v in enumerate(self.vars)})
 
     def column(self, var: Var) -> int:
-        return 1 + self.vars.index(var)
+        return self.index[var]
 
     def take(self, mask: np.ndarray) -> Rows:
         return Rows(self.m[mask], self.vars)
@@ -69,11 +73,20 @@ class Rows:
 
 
 def _first_rows(m: np.ndarray) -> np.ndarray:
-    """Sorted indices of the first occurrence of each distinct row of ``m``."""
-    if m.shape[1] <= MAX_KEY_VARS and (not m.size or int(m.max()) < 2 ** KEY_BITS):
-        _, first = np.unique(_pack(m), return_index=True)
-        return np.sort(first)
-    return _unique_rows(m)
+    """Sorted indices of the first occurrence of each distinct row of ``m``.
+
+    Rows are packed into one int64 with as many bits per column as its largest value
+    needs, so one sort of integers replaces a lexicographic sort of the columns.
+    """
+    top = m.max(axis=0) if m.size else np.zeros(m.shape[1], dtype=np.int64)
+    bits = [max(int(t), 1).bit_length() for t in top.tolist()]
+    if sum(bits) > 63:
+        return _unique_rows(m)
+    key = np.zeros(len(m), dtype=np.int64)
+    for j, b in enumerate(bits):
+        key = (key << b) | m[:, j]
+    _, first = np.unique(key, return_index=True)
+    return np.sort(first)
 
 
 def _pack(values: np.ndarray) -> np.ndarray:
@@ -109,7 +122,7 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
     pattern, bound, free = [], [], []
     for arg in args:
         if isinstance(arg, Var):
-            group = bound if arg in rows.vars else free
+            group = bound if arg in rows.index else free
             if arg not in group:
                 group.append(arg)
             pattern.append(("b" if group is bound else "f", group.index(arg)))
@@ -180,54 +193,63 @@ def _probe_arrays(rel: np.ndarray, pattern, n_free: int) -> tuple[np.ndarray, np
 
 
 class Arena:
-    """The keys of every probe a search uses, in one array the kernels index by offset."""
+    """The probes a search uses, in one array the counting kernel indexes by offset.
+
+    A probe keyed by one variable is stored dense (a 0/1 flag per symbol id up to its
+    largest key) when that is not much larger than its keys, so its test is one load
+    instead of a bisection; others store their sorted keys.
+    """
 
     def __init__(self):
-        self.data = np.zeros(1024, dtype=np.int64)
+        self.data = np.zeros(1 << 16, dtype=np.int64)
         self.size = 0
-        self.slots: dict[int, tuple[np.ndarray, int]] = {}
+        self.slots: dict[int, tuple[np.ndarray, int, int, int]] = {}
 
-    def slot(self, keys: np.ndarray) -> int:
+    def slot(self, probe: Probe) -> tuple[int, int, int]:
+        """(start, stop, dense) of the probe's region."""
+        keys = probe.keys
         found = self.slots.get(id(keys))
         if found is not None and found[0] is keys:
-            return found[1]
-        if self.size + len(keys) > len(self.data):
-            grown = np.zeros(max(2 * len(self.data), self.size + len(keys)), dtype=np.int64)
+            return found[1:]
+        dense = int(len(probe.bound) == 1 and len(keys) > 0
+                    and int(keys[-1]) < max(4096, 16 * len(keys)))
+        region = np.zeros(int(keys[-1]) + 1, dtype=np.int64) if dense else keys
+        if dense:
+            region[keys] = 1
+        if self.size + len(region) > len(self.data):
+            grown = np.zeros(max(2 * len(self.data), self.size + len(region)), dtype=np.int64)
             grown[:self.size] = self.data[:self.size]
             self.data = grown
         at = self.size
-        self.data[at:at + len(keys)] = keys
-        self.size += len(keys)
-        self.slots[id(keys)] = (keys, at)
-        return at
+        self.data[at:at + len(region)] = region
+        self.size += len(region)
+        self.slots[id(keys)] = (keys, at, at + len(region), dense)
+        return at, at + len(region), dense
 
 
 def child_counts(rows: Rows, probes: list[Probe], arena: Arena,
                  is_pos: np.ndarray) -> np.ndarray:
     """(positives, negatives) covered by each probe's literal added to ``rows``."""
-    cols = np.zeros((len(probes), MAX_KEY_VARS), dtype=np.int64)
-    ncols = np.zeros(len(probes), dtype=np.int64)
-    start = np.zeros(len(probes), dtype=np.int64)
-    stop = np.zeros(len(probes), dtype=np.int64)
+    spec = np.zeros((len(probes), 4 + MAX_KEY_VARS), dtype=np.int64)
+    column = rows.index
     for i, probe in enumerate(probes):
-        ncols[i] = len(probe.bound)
-        cols[i, :ncols[i]] = [rows.column(v) for v in probe.bound]
-        start[i] = arena.slot(probe.keys)
-        stop[i] = start[i] + len(probe.keys)
-    return _count_hits(rows.m, is_pos, cols, ncols, start, stop, arena.data)
+        spec[i, :3] = arena.slot(probe)
+        spec[i, 3] = len(probe.bound)
+        spec[i, 4:4 + len(probe.bound)] = [column[v] for v in probe.bound]
+    return _count_hits(rows.m, is_pos, spec, arena.data)
 
 
 def hit_rows(rows: Rows, probe: Probe) -> Rows:
     """The rows for which the probe's literal has a solution (free variables not added)."""
-    cols = np.array([rows.column(v) for v in probe.bound], dtype=np.int64)
-    return rows.take(_hit_mask(rows.m, cols, probe.keys))
+    cols = np.array([rows.index[v] for v in probe.bound], dtype=np.int64)
+    return Rows(_filter(rows.m, cols, probe.keys), rows.vars)
 
 
 def join_rows(rows: Rows, probe: Probe) -> Rows:
     """Every row extended by each solution's free variables (row order kept)."""
     if not probe.free:
         return hit_rows(rows, probe)
-    cols = np.array([rows.column(v) for v in probe.bound], dtype=np.int64)
+    cols = np.array([rows.index[v] for v in probe.bound], dtype=np.int64)
     return Rows(_join(rows.m, cols, probe.keys, probe.outs), rows.vars + probe.free)
 
 
@@ -251,22 +273,27 @@ def _lower(data, lo, hi, key):
 
 
 @njit(cache=True)
-def _count_hits(m, is_pos, cols, ncols, start, stop, data):
-    out = np.zeros((len(ncols), 2), dtype=np.int64)
+def _count_hits(m, is_pos, spec, data):
+    """Per probe (spec row: start, stop, dense, n, columns): distinct (pos, neg) examples."""
+    out = np.zeros((spec.shape[0], 2), dtype=np.int64)
     seen = np.full(len(is_pos), -1, dtype=np.int64)
-    for i in range(len(ncols)):
-        lo0, hi0 = start[i], stop[i]
+    for i in range(spec.shape[0]):
+        lo0, hi0, dense, n = spec[i, 0], spec[i, 1], spec[i, 2], spec[i, 3]
         if lo0 == hi0:
             continue
-        c = cols[i]
-        n = ncols[i]
+        c = spec[i, 4:]
         for r in range(m.shape[0]):
             e = m[r, 0]
             if seen[e] == i:
                 continue
-            key = _row_key(m, r, c, n)
-            at = _lower(data, lo0, hi0, key)
-            if at < hi0 and data[at] == key:
+            if dense:
+                v = m[r, c[0]]
+                found = v < hi0 - lo0 and data[lo0 + v] != 0
+            else:
+                key = _row_key(m, r, c, n)
+                at = _lower(data, lo0, hi0, key)
+                found = at < hi0 and data[at] == key
+            if found:
                 seen[e] = i
                 if is_pos[e]:
                     out[i, 0] += 1
@@ -276,16 +303,23 @@ def _count_hits(m, is_pos, cols, ncols, start, stop, data):
 
 
 @njit(cache=True)
-def _hit_mask(m, cols, keys):
-    mask = np.zeros(m.shape[0], dtype=np.bool_)
+def _filter(m, cols, keys):
+    """The rows of m whose key is among ``keys``, in order."""
     n = len(cols)
-    if len(keys) == 0:
-        return mask
-    for r in range(m.shape[0]):
-        key = _row_key(m, r, cols, n)
-        at = _lower(keys, 0, len(keys), key)
-        mask[r] = at < len(keys) and keys[at] == key
-    return mask
+    keep = np.zeros(m.shape[0], dtype=np.int64)
+    total = 0
+    if len(keys):
+        for r in range(m.shape[0]):
+            key = _row_key(m, r, cols, n)
+            at = _lower(keys, 0, len(keys), key)
+            if at < len(keys) and keys[at] == key:
+                keep[total] = r
+                total += 1
+    out = np.empty((total, m.shape[1]), dtype=np.int64)
+    for t in range(total):
+        for j in range(m.shape[1]):
+            out[t, j] = m[keep[t], j]
+    return out
 
 
 @njit(cache=True)
