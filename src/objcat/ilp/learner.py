@@ -251,7 +251,7 @@ class _TableCache:
         if probe is None:
             table = rows.table()
             return rows.take(self.kb.exists(table, self.lits[k].literal))
-        return hit_rows(rows, probe)
+        return hit_rows(rows, probe, self.arena)
 
     def join(self, rows: Rows, k: int) -> Rows:
         probe = self.probe(k, rows)
@@ -263,8 +263,15 @@ class _TableCache:
         return joined
 
     def child_counts(self, body: tuple[int, ...], children: list[int]) -> list:
-        """(P, N) of ``body`` plus each child literal, in the order of ``children``."""
-        table, deferred = self.get(body)
+        """(P, N) of ``body`` plus each child literal, in the order of ``children``.
+
+        Children that read no deferred literal's outputs are scored on the table of the
+        body without its last literal, counting only rows where that literal holds (it is
+        always an existence filter there: nothing after it reads its outputs), so the
+        node's own table is built only when one of its children is expanded.
+        """
+        flags = self.deferrable(body)
+        deferred = [k for k, f in zip(body, flags, strict=True) if f]
         scopes: dict[tuple, list[int]] = {}
         for i, k in enumerate(children):
             used = self.uses[k]
@@ -272,23 +279,34 @@ class _TableCache:
             scopes.setdefault(uses, []).append(i)
         out = [None] * len(children)
         for uses, members in scopes.items():
-            scope = table
-            for d in uses:
-                scope = self.join(scope, d)
-            fast, probes = [], []
-            for i in members:
-                probe = self.probe(children[i], scope)
+            scope, given = self._scope(body, flags, uses)
+            probes = [self.probe(children[i], scope) for i in members]
+            if given is not None and None in probes:    # rare: use the node's own table
+                scope, given = self.table(body, flags), None
+                probes = [self.probe(children[i], scope) for i in members]
+            fast = [(i, p) for i, p in zip(members, probes, strict=True) if p is not None]
+            for i, probe in zip(members, probes, strict=True):
                 if probe is None:
                     hit = self.kb.exists(scope.table(), self.lits[children[i]].literal)
                     out[i] = self._counts(scope.m[hit, 0])
-                else:
-                    fast.append(i)
-                    probes.append(probe)
-            if probes:
-                counts = child_counts(scope, probes, self.arena, self.is_pos).tolist()
-                for i, c in zip(fast, counts, strict=True):
+            if fast:
+                counts = child_counts(scope, [p for _, p in fast], self.arena, self.is_pos,
+                                      given)
+                for (i, _), c in zip(fast, counts.tolist(), strict=True):
                     out[i] = c
         return out
+
+    def _scope(self, body, flags, uses) -> tuple[Rows, Probe | None]:
+        """The table children reading ``uses`` are scored on, and a row condition."""
+        if not uses and body:
+            prefix = self.table(body[:-1], flags[:-1])
+            given = self.probe(body[-1], prefix)
+            if given is not None:
+                return prefix, given
+        scope = self.table(body, flags)
+        for d in uses:
+            scope = self.join(scope, d)
+        return scope, None
 
     def _counts(self, ex: np.ndarray) -> tuple[int, int]:
         hit = np.zeros(len(self.is_pos), dtype=bool)
@@ -312,8 +330,8 @@ class _TableCache:
         return tuple(bool(self.lits[k].outputs) and not (self.lits[k].outputs & used[j])
                      for j, k in enumerate(body))
 
-    def get(self, body: tuple[int, ...]) -> tuple[Rows, list[int]]:
-        flags = self.deferrable(body)
+    def table(self, body: tuple[int, ...], flags: tuple[bool, ...]) -> Rows:
+        """The binding table of ``body`` with these literals deferred (from the cache)."""
         cut = len(body)
         while (body[:cut], flags[:cut]) not in self.cache:
             cut -= 1
@@ -328,7 +346,7 @@ class _TableCache:
             else:
                 table = self.join(table, k).project(self.need[k + 1] | keep)
             self._put((body[:j + 1], flags[:j + 1]), table)
-        return table, [k for k, f in zip(body, flags, strict=True) if f]
+        return table
 
     def _put(self, key: tuple, table: Rows) -> None:
         while self.rows + len(table) > self.max_rows and len(self.cache) > 1:

@@ -227,30 +227,44 @@ class Arena:
         return at, at + len(region), dense
 
 
-def child_counts(rows: Rows, probes: list[Probe], arena: Arena,
-                 is_pos: np.ndarray) -> np.ndarray:
-    """(positives, negatives) covered by each probe's literal added to ``rows``."""
-    spec = np.zeros((len(probes), 4 + MAX_KEY_VARS), dtype=np.int64)
-    column = rows.index
-    for i, probe in enumerate(probes):
-        spec[i, :3] = arena.slot(probe)
-        spec[i, 3] = len(probe.bound)
-        spec[i, 4:4 + len(probe.bound)] = [column[v] for v in probe.bound]
-    return _count_hits(rows.m, is_pos, spec, arena.data)
+def probe_spec(rows: Rows, probe: Probe, arena: Arena) -> list[int]:
+    """A probe as the kernels read it: start, stop, dense, n, then the n key columns."""
+    start, stop, dense = arena.slot(probe)
+    cols = [rows.index[v] for v in probe.bound]
+    return [start, stop, dense, len(cols), *cols] + [0] * (MAX_KEY_VARS - len(cols))
 
 
-def hit_rows(rows: Rows, probe: Probe) -> Rows:
+def child_counts(rows: Rows, probes: list[Probe], arena: Arena, is_pos: np.ndarray,
+                 given: Probe | None = None) -> np.ndarray:
+    """(positives, negatives) covered by each probe's literal added to ``rows``.
+
+    ``given``: only rows for which this probe's literal holds count (the node's own
+    last literal, so the node's table need not be built to score its children).
+    """
+    spec = np.array([probe_spec(rows, p, arena) for p in probes], dtype=np.int64)
+    pre = np.array(probe_spec(rows, given, arena) if given is not None
+                   else [-1] * (4 + MAX_KEY_VARS), dtype=np.int64)
+    return _count_hits(rows.m, is_pos, spec, arena.data, pre)
+
+
+def hit_rows(rows: Rows, probe: Probe, arena: Arena) -> Rows:
     """The rows for which the probe's literal has a solution (free variables not added)."""
-    cols = np.array([rows.index[v] for v in probe.bound], dtype=np.int64)
-    return Rows(_filter(rows.m, cols, probe.keys), rows.vars)
+    spec = np.array(probe_spec(rows, probe, arena), dtype=np.int64)
+    return Rows(_filter(rows.m, spec, arena.data), rows.vars)
 
 
 def join_rows(rows: Rows, probe: Probe) -> Rows:
     """Every row extended by each solution's free variables (row order kept)."""
     if not probe.free:
-        return hit_rows(rows, probe)
+        return Rows(_filter(rows.m, _bisect_spec(rows, probe), probe.keys), rows.vars)
     cols = np.array([rows.index[v] for v in probe.bound], dtype=np.int64)
     return Rows(_join(rows.m, cols, probe.keys, probe.outs), rows.vars + probe.free)
+
+
+def _bisect_spec(rows: Rows, probe: Probe) -> np.ndarray:
+    cols = [rows.index[v] for v in probe.bound]
+    return np.array([0, len(probe.keys), 0, len(cols), *cols]
+                    + [0] * (MAX_KEY_VARS - len(cols)), dtype=np.int64)
 
 
 @njit(cache=True, inline="always")
@@ -272,28 +286,38 @@ def _lower(data, lo, hi, key):
     return lo
 
 
+@njit(cache=True, inline="always")
+def _holds(m, r, s, data):
+    """Does the probe with spec s (see probe_spec) have a solution for row r?"""
+    lo, hi = s[0], s[1]
+    if lo == hi:
+        return False
+    if s[2]:
+        v = m[r, s[4]]
+        return v < hi - lo and data[lo + v] != 0
+    key = _row_key(m, r, s[4:], s[3])
+    at = _lower(data, lo, hi, key)
+    return at < hi and data[at] == key
+
+
 @njit(cache=True)
-def _count_hits(m, is_pos, spec, data):
-    """Per probe (spec row: start, stop, dense, n, columns): distinct (pos, neg) examples."""
+def _count_hits(m, is_pos, spec, data, pre):
+    """Per probe: how many distinct positive and negative examples have a row it holds for."""
     out = np.zeros((spec.shape[0], 2), dtype=np.int64)
+    rows = np.arange(m.shape[0])
+    if pre[0] >= 0:
+        total = 0
+        for r in range(m.shape[0]):
+            if _holds(m, r, pre, data):
+                rows[total] = r
+                total += 1
+        rows = rows[:total]
     seen = np.full(len(is_pos), -1, dtype=np.int64)
     for i in range(spec.shape[0]):
-        lo0, hi0, dense, n = spec[i, 0], spec[i, 1], spec[i, 2], spec[i, 3]
-        if lo0 == hi0:
-            continue
-        c = spec[i, 4:]
-        for r in range(m.shape[0]):
+        s = spec[i]
+        for r in rows:
             e = m[r, 0]
-            if seen[e] == i:
-                continue
-            if dense:
-                v = m[r, c[0]]
-                found = v < hi0 - lo0 and data[lo0 + v] != 0
-            else:
-                key = _row_key(m, r, c, n)
-                at = _lower(data, lo0, hi0, key)
-                found = at < hi0 and data[at] == key
-            if found:
+            if seen[e] != i and _holds(m, r, s, data):
                 seen[e] = i
                 if is_pos[e]:
                     out[i, 0] += 1
@@ -303,18 +327,14 @@ def _count_hits(m, is_pos, spec, data):
 
 
 @njit(cache=True)
-def _filter(m, cols, keys):
-    """The rows of m whose key is among ``keys``, in order."""
-    n = len(cols)
+def _filter(m, spec, data):
+    """The rows of m for which the probe holds, in order."""
     keep = np.zeros(m.shape[0], dtype=np.int64)
     total = 0
-    if len(keys):
-        for r in range(m.shape[0]):
-            key = _row_key(m, r, cols, n)
-            at = _lower(keys, 0, len(keys), key)
-            if at < len(keys) and keys[at] == key:
-                keep[total] = r
-                total += 1
+    for r in range(m.shape[0]):
+        if _holds(m, r, spec, data):
+            keep[total] = r
+            total += 1
     out = np.empty((total, m.shape[1]), dtype=np.int64)
     for t in range(total):
         for j in range(m.shape[1]):
