@@ -34,6 +34,7 @@ from objcat.ilp.probes import (
     hit_rows,
     join_rows,
     make_probe,
+    probe_spec,
 )
 from objcat.ilp.problem import Mode, Problem, Settings
 from objcat.ilp.terms import Struct, Var
@@ -246,6 +247,19 @@ class _TableCache:
                 self.probes[(k, bound)] = found
         return found
 
+    def spec(self, k: int, rows: Rows) -> list[int] | None:
+        """Literal k's probe over ``rows`` as the kernels read it (None: use the engine).
+
+        Kept per table: its variables and values are fixed, so the answers a built-in
+        computed for them stay valid.
+        """
+        found = rows.specs.get(k, False)
+        if found is False:
+            probe = self.probe(k, rows)
+            found = rows.specs[k] = None if probe is None else \
+                probe_spec(rows, probe, self.arena)
+        return found
+
     def filter(self, rows: Rows, k: int) -> Rows:
         probe = self.probe(k, rows)
         if probe is None:
@@ -280,13 +294,13 @@ class _TableCache:
         out = [None] * len(children)
         for uses, members in scopes.items():
             scope, given = self._scope(body, flags, uses)
-            probes = [self.probe(children[i], scope) for i in members]
-            if given is not None and None in probes:    # rare: use the node's own table
+            specs = [self.spec(children[i], scope) for i in members]
+            if given is not None and None in specs:    # rare: use the node's own table
                 scope, given = self.table(body, flags), None
-                probes = [self.probe(children[i], scope) for i in members]
-            fast = [(i, p) for i, p in zip(members, probes, strict=True) if p is not None]
-            for i, probe in zip(members, probes, strict=True):
-                if probe is None:
+                specs = [self.spec(children[i], scope) for i in members]
+            fast = [(i, p) for i, p in zip(members, specs, strict=True) if p is not None]
+            for i, spec in zip(members, specs, strict=True):
+                if spec is None:
                     hit = self.kb.exists(scope.table(), self.lits[children[i]].literal)
                     out[i] = self._counts(scope.m[hit, 0])
             if fast:
@@ -296,11 +310,11 @@ class _TableCache:
                     out[i] = c
         return out
 
-    def _scope(self, body, flags, uses) -> tuple[Rows, Probe | None]:
+    def _scope(self, body, flags, uses) -> tuple[Rows, list[int] | None]:
         """The table children reading ``uses`` are scored on, and a row condition."""
         if not uses and body:
             prefix = self.table(body[:-1], flags[:-1])
-            given = self.probe(body[-1], prefix)
+            given = self.spec(body[-1], prefix)
             if given is not None:
                 return prefix, given
         scope = self.table(body, flags)

@@ -36,9 +36,11 @@ class Rows:
     m: np.ndarray
     vars: tuple[Var, ...]
     index: dict = field(init=False, repr=False, compare=False)
+    specs: dict = field(init=False, repr=False, compare=False)   # the search's, per literal
 
     def __post_init__(self):
         self.index = {v: 1 + j for j, v in enumerate(self.vars)}
+        self.specs = {}
 
     def __len__(self) -> int:
         return len(self.m)
@@ -193,12 +195,7 @@ def _probe_arrays(rel: np.ndarray, pattern, n_free: int) -> tuple[np.ndarray, np
 
 
 class Arena:
-    """The probes a search uses, in one array the counting kernel indexes by offset.
-
-    A probe keyed by one variable is stored dense (a 0/1 flag per symbol id up to its
-    largest key) when that is not much larger than its keys, so its test is one load
-    instead of a bisection; others store their sorted keys.
-    """
+    """The probes a search uses, in one array the kernels index by offset (``_layout``)."""
 
     def __init__(self):
         self.data = np.zeros(1 << 16, dtype=np.int64)
@@ -206,16 +203,12 @@ class Arena:
         self.slots: dict[int, tuple[np.ndarray, int, int, int]] = {}
 
     def slot(self, probe: Probe) -> tuple[int, int, int]:
-        """(start, stop, dense) of the probe's region."""
+        """(start, stop, layout) of the probe's region (see ``_holds``)."""
         keys = probe.keys
         found = self.slots.get(id(keys))
         if found is not None and found[0] is keys:
             return found[1:]
-        dense = int(len(probe.bound) == 1 and len(keys) > 0
-                    and int(keys[-1]) < max(4096, 16 * len(keys)))
-        region = np.zeros(int(keys[-1]) + 1, dtype=np.int64) if dense else keys
-        if dense:
-            region[keys] = 1
+        layout, region = _layout(keys, len(probe.bound))
         if self.size + len(region) > len(self.data):
             grown = np.zeros(max(2 * len(self.data), self.size + len(region)), dtype=np.int64)
             grown[:self.size] = self.data[:self.size]
@@ -223,28 +216,53 @@ class Arena:
         at = self.size
         self.data[at:at + len(region)] = region
         self.size += len(region)
-        self.slots[id(keys)] = (keys, at, at + len(region), dense)
-        return at, at + len(region), dense
+        self.slots[id(keys)] = (keys, at, at + len(region), layout)
+        return at, at + len(region), layout
+
+
+SORTED, DENSE, GROUPED = 0, 1, 2
+
+
+def _layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
+    """How a probe's keys are stored for the kernels.
+
+    DENSE (one variable): a 0/1 flag per id up to the largest key. GROUPED (two
+    variables): ``[n, ptr_0..ptr_n-1, second ids...]``, the second variable's ids of
+    first-variable id v at ``ptr[v]:ptr[v+1]`` (a plane has few partners, so a short
+    scan). SORTED: the keys themselves, bisected. The first two are used when they are
+    not much larger than the keys.
+    """
+    if not len(keys) or n_bound not in (1, 2):
+        return SORTED, keys
+    first = keys >> KEY_BITS if n_bound == 2 else keys
+    top = int(first[-1])
+    if top >= max(4096, 16 * len(keys)):
+        return SORTED, keys
+    if n_bound == 1:
+        region = np.zeros(top + 1, dtype=np.int64)
+        region[keys] = 1
+        return DENSE, region
+    ptr = np.searchsorted(first, np.arange(top + 2))
+    return GROUPED, np.concatenate([[len(ptr)], ptr, keys & (2 ** KEY_BITS - 1)])
 
 
 def probe_spec(rows: Rows, probe: Probe, arena: Arena) -> list[int]:
-    """A probe as the kernels read it: start, stop, dense, n, then the n key columns."""
-    start, stop, dense = arena.slot(probe)
+    """A probe as the kernels read it: start, stop, layout, n, then the n key columns."""
+    start, stop, layout = arena.slot(probe)
     cols = [rows.index[v] for v in probe.bound]
-    return [start, stop, dense, len(cols), *cols] + [0] * (MAX_KEY_VARS - len(cols))
+    return [start, stop, layout, len(cols), *cols] + [0] * (MAX_KEY_VARS - len(cols))
 
 
-def child_counts(rows: Rows, probes: list[Probe], arena: Arena, is_pos: np.ndarray,
-                 given: Probe | None = None) -> np.ndarray:
-    """(positives, negatives) covered by each probe's literal added to ``rows``.
+def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.ndarray,
+                 given: list[int] | None = None) -> np.ndarray:
+    """(positives, negatives) covered by each probe (``probe_spec``) added to ``rows``.
 
-    ``given``: only rows for which this probe's literal holds count (the node's own
-    last literal, so the node's table need not be built to score its children).
+    ``given``: only rows for which this probe holds count (the node's own last literal,
+    so the node's table need not be built to score its children).
     """
-    spec = np.array([probe_spec(rows, p, arena) for p in probes], dtype=np.int64)
-    pre = np.array(probe_spec(rows, given, arena) if given is not None
-                   else [-1] * (4 + MAX_KEY_VARS), dtype=np.int64)
-    return _count_hits(rows.m, is_pos, spec, arena.data, pre)
+    pre = given if given is not None else [-1] * (4 + MAX_KEY_VARS)
+    return _count_hits(rows.m, is_pos, np.array(specs, dtype=np.int64), arena.data,
+                       np.array(pre, dtype=np.int64))
 
 
 def hit_rows(rows: Rows, probe: Probe, arena: Arena) -> Rows:
@@ -292,9 +310,20 @@ def _holds(m, r, s, data):
     lo, hi = s[0], s[1]
     if lo == hi:
         return False
-    if s[2]:
+    if s[2] == 1:
         v = m[r, s[4]]
         return v < hi - lo and data[lo + v] != 0
+    if s[2] == 2:
+        v = m[r, s[4]]
+        n = data[lo]
+        if v >= n - 1:
+            return False
+        w = m[r, s[5]]
+        base = lo + 1 + n
+        for at in range(base + data[lo + 1 + v], base + data[lo + 2 + v]):
+            if data[at] == w:
+                return True
+        return False
     key = _row_key(m, r, s[4:], s[3])
     at = _lower(data, lo, hi, key)
     return at < hi and data[at] == key
