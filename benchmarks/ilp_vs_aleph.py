@@ -5,10 +5,12 @@ source, obtained by the user) with ``--aleph``; without it the script prints one
 ``{"skipped": reason}`` and exits 0. For each class stem it writes ALEPH's single-file
 program (``aleph_set`` for ``set``, modes and determinations, ``begin_bg``/``end_bg``,
 ``begin_in_pos``/``begin_in_neg``), runs ``induce/1`` in ``swipl`` under a timeout and
-reads back its theory and wall time, runs ``objcat.ilp.induce`` on the same files with the
-same settings, and then lets SWI-Prolog (not our engine) compute which training examples
-each theory covers, so the comparison of the two theories is independent of our code.
-Prints one JSON line per class and a summary line (median speed-up, load average).
+reads back its theory and its wall and CPU time, runs ``objcat.ilp.induce`` on the same
+files with the same settings (after one warm-up run that loads the compiled kernels), and
+then lets SWI-Prolog (not our engine) compute which training examples each theory covers,
+so the comparison of the two theories is independent of our code. Prints one JSON line
+per class and a summary line (median speed-up in wall and in CPU time, load average);
+on a busy machine the CPU-time ratio is the steadier one.
 Usage: python benchmarks/ilp_vs_aleph.py --aleph /path/to/aleph.pl
            [--stem STEM | --dataset DIR] [--classes C ...] [--timeout S] [--repeats R]
            [--aleph-repeats R]
@@ -76,26 +78,28 @@ def aleph_program(aleph: Path, stem: Path) -> str:
         ":- begin_bg.", *background, ":- end_bg.",
         ":- begin_in_pos.", *pos, ":- end_in_pos.",
         ":- begin_in_neg.", *neg, ":- end_in_neg.",
-        "objcat_run :- get_time(W0), induce(P), get_time(W1), W is W1 - W0,",
+        "objcat_run :- get_time(W0), statistics(cputime, C0), induce(P),",
+        "    statistics(cputime, C1), get_time(W1), W is W1 - W0, C is C1 - C0,",
         f"    format('~n{BEGIN}~n'), forall(member(C, P), portray_clause(C)),",
-        f"    format('{END} ~w~n', [W]).", ""])
+        f"    format('{END} ~w ~w~n', [W, C]).", ""])
 
 
 def run_aleph(aleph: Path, stem: Path, work: Path, timeout: float) -> dict:
-    """ALEPH's wall time for induce/1 and its theory as Prolog text (None on timeout)."""
+    """ALEPH's wall and CPU time for induce/1 and its theory (None on timeout)."""
     program = work / f"{stem.name}_aleph.pl"
     program.write_text(aleph_program(aleph, stem))
     try:
         out = subprocess.run(["swipl", "-q", str(program)], input="objcat_run.\n",
                              capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
-        return {"seconds": None, "theory": None}
+        return {"seconds": None, "cpu_seconds": None, "theory": None}
     text = out.stdout
     if BEGIN not in text or END not in text:
         raise RuntimeError(f"ALEPH failed on {stem}: {out.stderr[-2000:]}")
     body = text.split(BEGIN, 1)[1]
     theory, tail = body.split(END, 1)
-    return {"seconds": float(tail.split()[0]), "theory": theory.strip()}
+    wall, cpu = (float(x) for x in tail.split()[:2])
+    return {"seconds": wall, "cpu_seconds": cpu, "theory": theory.strip()}
 
 
 def swipl_coverage(stem: Path, theory: str, work: Path, tag: str) -> dict:
@@ -124,12 +128,12 @@ def swipl_coverage(stem: Path, theory: str, work: Path, tag: str) -> dict:
     return {"pos": p, "neg": n}
 
 
-def objcat_run(stem: Path) -> tuple[float, str, int]:
+def objcat_run(stem: Path) -> tuple[float, str, int, float]:
     problem = Problem.from_files(stem)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     theory = induce(problem)
-    seconds = time.perf_counter() - start
-    return seconds, "\n".join(r.clause for r in theory.rules), len(theory.rules)
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return seconds, "\n".join(r.clause for r in theory.rules), len(theory.rules), cpu
 
 
 def find_stems(args) -> list[Path]:
@@ -154,7 +158,9 @@ def compare(stem: Path, aleph: Path, work: Path, args) -> dict:
                   for _ in range(args.aleph_repeats or args.repeats)]
     ours = [objcat_run(stem) for _ in range(args.repeats)]
     line = {"class": stem.name, "aleph_seconds": None, "objcat_seconds":
-            round(statistics.median(r[0] for r in ours), 4), "objcat_rules": ours[0][2]}
+            round(statistics.median(r[0] for r in ours), 4),
+            "objcat_cpu_seconds": round(statistics.median(r[3] for r in ours), 4),
+            "objcat_rules": ours[0][2]}
     done = [r for r in aleph_runs if r["seconds"] is not None]
     cover_ours = swipl_coverage(stem, ours[0][1], work, "objcat")
     line["objcat_cover"] = {"pos": sum(cover_ours["pos"]), "neg": sum(cover_ours["neg"]),
@@ -164,7 +170,9 @@ def compare(stem: Path, aleph: Path, work: Path, args) -> dict:
         line["aleph_timeout"] = True
         return line
     line["aleph_seconds"] = round(statistics.median(r["seconds"] for r in done), 4)
+    line["aleph_cpu_seconds"] = round(statistics.median(r["cpu_seconds"] for r in done), 4)
     line["speedup"] = round(line["aleph_seconds"] / line["objcat_seconds"], 1)
+    line["cpu_speedup"] = round(line["aleph_cpu_seconds"] / line["objcat_cpu_seconds"], 1)
     line["aleph_rules"] = count(done[0]["theory"])
     cover_aleph = swipl_coverage(stem, done[0]["theory"], work, "aleph")
     line["aleph_cover"] = {"pos": sum(cover_aleph["pos"]), "neg": sum(cover_aleph["neg"])}
@@ -196,18 +204,22 @@ def main() -> None:
         return
     aleph = Path(args.aleph).resolve()
     load_before = os.getloadavg()
-    speedups, lines = [], []
+    speedups, cpu_speedups, lines = [], [], []
+    objcat_run(ROOT / "tests/data/trains/trains")   # load the compiled kernels once
     with tempfile.TemporaryDirectory() as tmp:
         for stem in stems:
             line = compare(stem, aleph, Path(tmp), args)
             lines.append(line)
             if "speedup" in line:
                 speedups.append(line["speedup"])
+                cpu_speedups.append(line["cpu_speedup"])
             print(json.dumps(line), flush=True)
     print(json.dumps({
         "benchmark": "ilp_vs_aleph", "stems": len(stems), "repeats": args.repeats,
         "median_speedup": statistics.median(speedups) if speedups else None,
         "min_speedup": min(speedups) if speedups else None,
+        "median_cpu_speedup": statistics.median(cpu_speedups) if cpu_speedups else None,
+        "min_cpu_speedup": min(cpu_speedups) if cpu_speedups else None,
         "aleph_timeouts": sum(1 for ln in lines if ln.get("aleph_timeout")),
         "same_coverage": sum(1 for ln in lines if ln.get("same_coverage")),
         "loadavg_before": [round(x, 2) for x in load_before],
