@@ -346,6 +346,9 @@ class _TableCache:
 
     def table(self, body: tuple[int, ...], flags: tuple[bool, ...]) -> Rows:
         """The binding table of ``body`` with these literals deferred (from the cache)."""
+        found = self.cache.get((body, flags))
+        if found is not None:
+            return found
         cut = len(body)
         while (body[:cut], flags[:cut]) not in self.cache:
             cut -= 1

@@ -149,11 +149,15 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
             rel = kb.relation(key, (), np.zeros((0, 0), np.int64))
             found = kb._probes[cache_key] = (rel, *_probe_arrays(rel, pattern, len(free)))
         return Probe(tuple(bound), tuple(free), found[1], found[2], True)
+    found = kb._probes.get(cache_key)
+    column = rows.m[:, rows.index[bound[0]]] if len(bound) == 1 else None
+    if found is not None and column is not None and _covers(found[3], column):
+        return Probe(tuple(bound), tuple(free), found[1], found[2], False)
     inpos, invals = [], []
     for pos, (kind, ref) in enumerate(pattern):
         if kind == "b":
             inpos.append(pos)
-            invals.append(rows.m[:, rows.column(bound[ref])])
+            invals.append(rows.m[:, rows.index[bound[ref]]])
         elif kind == "c":
             inpos.append(pos)
             invals.append(np.full(len(rows), kb.symbols.intern(args[pos]), dtype=np.int64))
@@ -163,10 +167,21 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
         return None
     pattern = [("c", kb.symbols.intern(args[p])) if k == "c" and r is None else (k, r)
                for p, (k, r) in enumerate(pattern)]
-    found = kb._probes.get(cache_key)
+    done = found[3] if found is not None else np.zeros(0, dtype=bool)
     if found is None or found[0] is not rel:
-        found = kb._probes[cache_key] = (rel, *_probe_arrays(rel, pattern, len(free)))
+        found = (rel, *_probe_arrays(rel, pattern, len(free)), done)
+    if column is not None and len(column):     # the answers for these inputs are all in
+        top = int(column.max()) + 1
+        if top > len(done):
+            done = np.concatenate([done, np.zeros(top - len(done), dtype=bool)])
+        done[column] = True
+    kb._probes[cache_key] = found = found[:3] + (done,)
     return Probe(tuple(bound), tuple(free), found[1], found[2], False)
+
+
+def _covers(done: np.ndarray, column: np.ndarray) -> bool:
+    """Were the answers for every value in ``column`` computed already?"""
+    return not len(column) or (int(column.max()) < len(done) and bool(done[column].all()))
 
 
 def _ground_atomic(arg) -> bool:
