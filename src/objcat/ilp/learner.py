@@ -261,16 +261,19 @@ class _TableCache:
         return found
 
     def filter(self, rows: Rows, k: int) -> Rows:
-        probe = self.probe(k, rows)
-        if probe is None:
-            table = rows.table()
-            return rows.take(self.kb.exists(table, self.lits[k].literal))
-        return hit_rows(rows, probe, self.arena)
+        """The rows for which literal k has a solution (its free variables not added)."""
+        spec = self.spec(k, rows)
+        if spec is None:
+            return rows.take(self.kb.exists(rows.table(), self.lits[k].literal))
+        return hit_rows(rows, spec, self.arena)
 
     def join(self, rows: Rows, k: int) -> Rows:
+        """Every row extended by each solution of literal k."""
         probe = self.probe(k, rows)
         if probe is None:
             return Rows.of(self.kb.join(rows.table(), self.lits[k].literal))
+        if not probe.free:
+            return self.filter(rows, k)
         joined = join_rows(rows, probe)
         if not probe.distinct and probe.free:
             joined = Rows(joined.m[_first_rows(joined.m)], joined.vars)

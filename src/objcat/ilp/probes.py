@@ -280,24 +280,15 @@ def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.nd
                        np.array(pre, dtype=np.int64))
 
 
-def hit_rows(rows: Rows, probe: Probe, arena: Arena) -> Rows:
-    """The rows for which the probe's literal has a solution (free variables not added)."""
-    spec = np.array(probe_spec(rows, probe, arena), dtype=np.int64)
-    return Rows(_filter(rows.m, spec, arena.data), rows.vars)
+def hit_rows(rows: Rows, spec: list[int], arena: Arena) -> Rows:
+    """The rows for which a probe (``probe_spec``) holds, in order."""
+    return Rows(_filter(rows.m, np.array(spec, dtype=np.int64), arena.data), rows.vars)
 
 
 def join_rows(rows: Rows, probe: Probe) -> Rows:
     """Every row extended by each solution's free variables (row order kept)."""
-    if not probe.free:
-        return Rows(_filter(rows.m, _bisect_spec(rows, probe), probe.keys), rows.vars)
     cols = np.array([rows.index[v] for v in probe.bound], dtype=np.int64)
     return Rows(_join(rows.m, cols, probe.keys, probe.outs), rows.vars + probe.free)
-
-
-def _bisect_spec(rows: Rows, probe: Probe) -> np.ndarray:
-    cols = [rows.index[v] for v in probe.bound]
-    return np.array([0, len(probe.keys), 0, len(cols), *cols]
-                    + [0] * (MAX_KEY_VARS - len(cols)), dtype=np.int64)
 
 
 @njit(cache=True, inline="always")
