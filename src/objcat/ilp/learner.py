@@ -173,6 +173,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
     lits = bottom.literals
+    inputs = [lit.inputs for lit in lits]
     n_ex = len(examples)
     is_pos = np.ascontiguousarray(is_pos, dtype=np.bool_)
 
@@ -193,7 +194,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
         if score(ev, p, 0, length + 1) <= best.score or n == 0 or p < settings.minpos:
             continue
         start = body[-1] + 1 if body else 0
-        children = [k for k in range(start, len(lits)) if lits[k].inputs <= bound]
+        children = [k for k in range(start, len(lits)) if inputs[k] <= bound]
         if not children:
             continue
         clen = length + 1
@@ -235,6 +236,7 @@ class _TableCache:
         self.arena = Arena()
         self.probes: dict = {}
         self.uses = [lit.inputs | lit.outputs for lit in lits]
+        self.outputs = [lit.outputs for lit in lits]
         self.flags: dict = {}
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
@@ -275,8 +277,10 @@ class _TableCache:
         if not probe.free:
             return self.filter(rows, k)
         joined = join_rows(rows, probe)
-        if not probe.distinct and probe.free:
-            joined = Rows(joined.m[_first_rows(joined.m)], joined.vars)
+        if not probe.distinct:
+            first = _first_rows(joined.m)
+            if len(first) < len(joined):
+                joined = Rows(joined.m[first], joined.vars)
         return joined
 
     def child_counts(self, body: tuple[int, ...], children: list[int]) -> list:
@@ -289,11 +293,14 @@ class _TableCache:
         """
         flags = self.deferrable(body)
         deferred = [k for k, f in zip(body, flags, strict=True) if f]
-        scopes: dict[tuple, list[int]] = {}
-        for i, k in enumerate(children):
-            used = self.uses[k]
-            uses = tuple(d for d in deferred if not self.lits[d].outputs.isdisjoint(used))
-            scopes.setdefault(uses, []).append(i)
+        if not deferred:
+            scopes = {(): range(len(children))}
+        else:
+            scopes: dict[tuple, list[int]] = {}
+            for i, k in enumerate(children):
+                used = self.uses[k]
+                uses = tuple(d for d in deferred if not self.outputs[d].isdisjoint(used))
+                scopes.setdefault(uses, []).append(i)
         out = [None] * len(children)
         for uses, members in scopes.items():
             scope, given = self._scope(body, flags, uses)
@@ -332,20 +339,17 @@ class _TableCache:
         return p, int(np.count_nonzero(hit)) - p
 
     def deferrable(self, body: tuple[int, ...]) -> tuple[bool, ...]:
+        """Per body literal: are its outputs unused by the literals after it?"""
         found = self.flags.get(body)
         if found is None:
-            found = self.flags[body] = self._deferrable(body)
+            if not body:
+                return ()
+            k = body[-1]
+            used = self.uses[k]
+            found = tuple(f and self.outputs[j].isdisjoint(used) for j, f in
+                          zip(body[:-1], self.deferrable(body[:-1]), strict=True))
+            found = self.flags[body] = found + (bool(self.outputs[k]),)
         return found
-
-    def _deferrable(self, body: tuple[int, ...]) -> tuple[bool, ...]:
-        used = [frozenset()] * len(body)
-        acc: frozenset = frozenset()
-        for j in range(len(body) - 1, -1, -1):
-            used[j] = acc
-            lit = self.lits[body[j]]
-            acc = acc | lit.inputs | lit.outputs
-        return tuple(bool(self.lits[k].outputs) and not (self.lits[k].outputs & used[j])
-                     for j, k in enumerate(body))
 
     def table(self, body: tuple[int, ...], flags: tuple[bool, ...]) -> Rows:
         """The binding table of ``body`` with these literals deferred (from the cache)."""

@@ -70,25 +70,24 @@ class Rows:
             return self
         m = self.m[:, [0] + [self.column(v) for v in names]]
         if len(m) > 1:
-            m = m[_first_rows(m)]
+            first = _first_rows(m)
+            if len(first) < len(m):
+                m = m[first]
         return Rows(np.ascontiguousarray(m), names)
 
 
 def _first_rows(m: np.ndarray) -> np.ndarray:
     """Sorted indices of the first occurrence of each distinct row of ``m``.
 
-    Rows are packed into one int64 with as many bits per column as its largest value
-    needs, so one sort of integers replaces a lexicographic sort of the columns.
+    Rows come grouped by example (column 0), so duplicates are looked for within each
+    group, on the other columns packed into one int64 (as many bits per column as its
+    largest value needs). A duplicate left in a group that is not contiguous would only
+    cost time, never change an answer.
     """
-    top = m.max(axis=0) if m.size else np.zeros(m.shape[1], dtype=np.int64)
-    bits = [max(int(t), 1).bit_length() for t in top.tolist()]
-    if sum(bits) > 63:
-        return _unique_rows(m)
-    key = np.zeros(len(m), dtype=np.int64)
-    for j, b in enumerate(bits):
-        key = (key << b) | m[:, j]
-    _, first = np.unique(key, return_index=True)
-    return np.sort(first)
+    if m.shape[1] < 2 or not len(m):
+        return _unique_rows(m) if len(m) else np.zeros(0, dtype=np.int64)
+    first = _first_in_groups(m)
+    return _unique_rows(m) if len(first) and first[0] < 0 else first
 
 
 def _pack(values: np.ndarray) -> np.ndarray:
@@ -375,6 +374,47 @@ def _filter(m, spec, data):
         for j in range(m.shape[1]):
             out[t, j] = m[keep[t], j]
     return out
+
+
+@njit(cache=True)
+def _first_in_groups(m):
+    """``_first_rows`` when the non-example columns pack into 63 bits, else ``[-1]``."""
+    n = m.shape[0]
+    bits = np.zeros(m.shape[1] - 1, dtype=np.int64)
+    for j in range(len(bits)):
+        top = 1
+        for r in range(n):
+            top = max(top, m[r, 1 + j])
+        while top >> bits[j]:
+            bits[j] += 1
+    if bits.sum() > 63:
+        return np.full(1, -1, dtype=np.int64)
+    keys = np.zeros(n, dtype=np.int64)
+    for j in range(len(bits)):
+        for r in range(n):
+            keys[r] = (keys[r] << bits[j]) | m[r, 1 + j]
+    keep = np.zeros(n, dtype=np.bool_)
+    start = 0
+    while start < n:
+        end = start + 1
+        while end < n and m[end, 0] == m[start, 0]:
+            end += 1
+        if end - start <= 16:
+            for r in range(start, end):
+                first = True
+                for q in range(start, r):
+                    if keys[q] == keys[r]:
+                        first = False
+                        break
+                keep[r] = first
+        else:
+            order = np.argsort(keys[start:end], kind="mergesort")
+            keep[start + order[0]] = True
+            for t in range(1, end - start):
+                if keys[start + order[t]] != keys[start + order[t - 1]]:
+                    keep[start + order[t]] = True
+        start = end
+    return np.flatnonzero(keep)
 
 
 @njit(cache=True)
