@@ -245,7 +245,7 @@ class _TableCache:
         found = self.probes.get((k, bound))
         if found is None:
             found = make_probe(self.kb, self.lits[k].literal, rows)
-            if found is not None and found.distinct:      # ground facts: fixed answers
+            if found is not None and found.fixed:      # ground facts: the same answers
                 self.probes[(k, bound)] = found
         return found
 

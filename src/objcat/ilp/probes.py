@@ -106,7 +106,8 @@ class Probe:
     free: tuple[Var, ...]
     keys: np.ndarray       # sorted
     outs: np.ndarray       # (len(keys), len(free)): the free variables' values
-    distinct: bool         # no two solutions agree on bound and free variables
+    fixed: bool            # ground facts: the same answers for every table
+    distinct: bool = True  # no two solutions agree on bound and free variables
 
 
 _EMPTY = np.zeros(0, dtype=np.int64)
@@ -150,8 +151,8 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
         return Probe(tuple(bound), tuple(free), found[1], found[2], True)
     found = kb._probes.get(cache_key)
     column = rows.m[:, rows.index[bound[0]]] if len(bound) == 1 else None
-    if found is not None and column is not None and _covers(found[3], column):
-        return Probe(tuple(bound), tuple(free), found[1], found[2], False)
+    if found is not None and column is not None and _covers(found[4], column):
+        return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3])
     inpos, invals = [], []
     for pos, (kind, ref) in enumerate(pattern):
         if kind == "b":
@@ -166,16 +167,25 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
         return None
     pattern = [("c", kb.symbols.intern(args[p])) if k == "c" and r is None else (k, r)
                for p, (k, r) in enumerate(pattern)]
-    done = found[3] if found is not None else np.zeros(0, dtype=bool)
+    done = found[4] if found is not None else np.zeros(0, dtype=bool)
     if found is None or found[0] is not rel:
-        found = (rel, *_probe_arrays(rel, pattern, len(free)), done)
+        keys, outs = _probe_arrays(rel, pattern, len(free))
+        found = (rel, keys, outs, _all_distinct(keys, outs), done)
     if column is not None and len(column):     # the answers for these inputs are all in
         top = int(column.max()) + 1
         if top > len(done):
             done = np.concatenate([done, np.zeros(top - len(done), dtype=bool)])
         done[column] = True
-    kb._probes[cache_key] = found = found[:3] + (done,)
-    return Probe(tuple(bound), tuple(free), found[1], found[2], False)
+    kb._probes[cache_key] = found = found[:4] + (done,)
+    return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3])
+
+
+def _all_distinct(keys: np.ndarray, outs: np.ndarray) -> bool:
+    """No repeated (key, free values) pair: joins through this probe make no duplicates."""
+    if len(keys) < 2:
+        return True
+    both = np.column_stack([keys, outs]) if outs.shape[1] else keys[:, None]
+    return len(np.unique(both, axis=0)) == len(keys)
 
 
 def _covers(done: np.ndarray, column: np.ndarray) -> bool:
