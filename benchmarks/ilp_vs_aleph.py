@@ -78,10 +78,10 @@ def aleph_program(aleph: Path, stem: Path) -> str:
         ":- begin_bg.", *background, ":- end_bg.",
         ":- begin_in_pos.", *pos, ":- end_in_pos.",
         ":- begin_in_neg.", *neg, ":- end_in_neg.",
-        "objcat_run :- get_time(W0), statistics(cputime, C0), induce(P),",
-        "    statistics(cputime, C1), get_time(W1), W is W1 - W0, C is C1 - C0,",
+        "objcat_run :- get_time(W0), statistics(cputime, T0), induce(P),",
+        "    statistics(cputime, T1), get_time(W1), W is W1 - W0, T is T1 - T0,",
         f"    format('~n{BEGIN}~n'), forall(member(C, P), portray_clause(C)),",
-        f"    format('{END} ~w ~w~n', [W, C]).", ""])
+        f"    format('{END} ~w ~w~n', [W, T]).", ""])
 
 
 def run_aleph(aleph: Path, stem: Path, work: Path, timeout: float) -> dict:
