@@ -237,6 +237,8 @@ class _TableCache:
         self.probes: dict = {}
         self.uses = [lit.inputs | lit.outputs for lit in lits]
         self.outputs = [lit.outputs for lit in lits]
+        self.layouts: dict[tuple, int] = {}
+        self.fixed_specs: dict[tuple[int, int], list[int]] = {}
         self.flags: dict = {}
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
@@ -252,14 +254,20 @@ class _TableCache:
     def spec(self, k: int, rows: Rows) -> list[int] | None:
         """Literal k's probe over ``rows`` as the kernels read it (None: use the engine).
 
-        Kept per table: its variables and values are fixed, so the answers a built-in
-        computed for them stay valid.
+        Kept per table (its values are fixed, so the answers a built-in computed for them
+        stay valid), and for ground facts per column layout, shared by all tables.
         """
         found = rows.specs.get(k, False)
         if found is False:
-            probe = self.probe(k, rows)
-            found = rows.specs[k] = None if probe is None else \
-                probe_spec(rows, probe, self.arena)
+            if rows.layout < 0:
+                rows.layout = self.layouts.setdefault(rows.vars, len(self.layouts))
+            found = self.fixed_specs.get((k, rows.layout), False)
+            if found is False:
+                probe = self.probe(k, rows)
+                found = None if probe is None else probe_spec(rows, probe, self.arena)
+                if probe is not None and probe.fixed:
+                    self.fixed_specs[(k, rows.layout)] = found
+            rows.specs[k] = found
         return found
 
     def filter(self, rows: Rows, k: int) -> Rows:

@@ -37,10 +37,12 @@ class Rows:
     vars: tuple[Var, ...]
     index: dict = field(init=False, repr=False, compare=False)
     specs: dict = field(init=False, repr=False, compare=False)   # the search's, per literal
+    layout: int = field(init=False, repr=False, compare=False)  # the search's id of vars
 
     def __post_init__(self):
         self.index = {v: 1 + j for j, v in enumerate(self.vars)}
         self.specs = {}
+        self.layout = -1
 
     def __len__(self) -> int:
         return len(self.m)
