@@ -7,6 +7,7 @@ import pytest
 from ilp_swi import SWIPL, head_var, program, rules_program, run
 
 from objcat.ilp import KnowledgeBase, induce, parse_mode, saturate, synthetic
+from objcat.ilp.probes import Arena, Rows, child_counts, hit_rows, join_rows, make_probe, probe_spec
 from objcat.ilp.terms import Struct, Var
 
 pytestmark = pytest.mark.skipif(SWIPL is None, reason="swipl not installed")
@@ -74,6 +75,8 @@ def test_random_clauses_cover_what_swi_proves(data, tmp_path):
     rows = kb.intern_examples([Struct("c", (s,)) for s in examples])
     queries = [random_clause(rng, int(rng.integers(1, 6))) for _ in range(2500)]
     expected = run(program(data.facts, examples, queries), tmp_path)
+    split = [rng.random(len(examples)) < 0.5, np.ones(len(examples), bool)]
+    parts = [set(np.flatnonzero(s).tolist()) for s in split]
     mismatches = []
     for k, (head, body) in enumerate(queries):
         ours = set(np.flatnonzero(kb.covers(head, body, rows)).tolist())
@@ -81,13 +84,57 @@ def test_random_clauses_cover_what_swi_proves(data, tmp_path):
         for lit in body[:-1]:
             table = kb.join(table, lit)
         by_exists = set(table.ex[kb.exists(table, body[-1])].tolist())
-        if ours != expected[k] or by_exists != expected[k]:
+        by_probes = _probe_counts(kb, head, body, rows, split)
+        want = [(len(expected[k] & part), len(expected[k] - part)) for part in parts]
+        if ours != expected[k] or by_exists != expected[k] or by_probes != want:
             mismatches.append((k, body, sorted(ours ^ expected[k]),
-                               sorted(by_exists ^ expected[k])))
+                               sorted(by_exists ^ expected[k]), by_probes, want))
     assert len(expected) == len(queries)
     assert not mismatches, mismatches[:3]
     covered = [len(v) for v in expected.values()]
     assert 0 < np.mean(covered) < len(examples)     # the test is not trivially all/none
+
+
+def _probe_counts(kb, head, body, rows, splits) -> list[tuple[int, int]]:
+    """(P, N) of the clause by the search's compiled path (objcat.ilp.probes): joins and
+    filters through probes, the last literal counted by the kernel, once on the full table
+    and once with the literal before it as the kernel's row condition."""
+    arena = Arena()
+    table = Rows.of(kb.head_table(head, rows))
+    tables = [table]
+    for j, lit in enumerate(body[:-1]):
+        probe = make_probe(kb, lit, table)
+        if probe is None:
+            table = Rows.of(kb.join(table.table(), lit))
+        elif probe.free:
+            table = join_rows(table, probe)
+        else:
+            table = hit_rows(table, probe_spec(table, probe, arena), arena)
+        table = table.project(frozenset(_variables(body[j + 1:])))   # drops duplicates
+        tables.append(table)
+    answers = []
+    for is_pos in splits:
+        last = make_probe(kb, body[-1], table)
+        counts = child_counts(table, [probe_spec(table, last, arena)], arena, is_pos)
+        answers.append(tuple(counts[0].tolist()))
+        if len(body) > 1:      # the fused path: condition on the literal before the last
+            before, prior = tables[-2], make_probe(kb, body[-2], tables[-2])
+            if prior is not None and not prior.free:    # a filter: same variables
+                last = make_probe(kb, body[-1], before)
+                fused = child_counts(before, [probe_spec(before, last, arena)], arena,
+                                     is_pos, probe_spec(before, prior, arena))
+                assert tuple(fused[0].tolist()) == answers[-1], body
+    return answers
+
+
+def _variables(terms) -> set:
+    found = set()
+    for term in terms:
+        if isinstance(term, Var):
+            found.add(term)
+        elif isinstance(term, Struct):
+            found |= _variables(term.args)
+    return found
 
 
 def _swi_theory_cover(data, theories_rules, target, examples, tmp_path) -> set[int]:
