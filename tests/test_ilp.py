@@ -266,3 +266,48 @@ def test_dataset_folder_learns_like_its_aleph_files(tmp_path):
     assert any(r.body for r in from_folder.rules)
     with pytest.raises(InputError, match="no examples of class 'chair'"):
         Problem.from_dataset(tmp_path, "chair")
+
+
+def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
+    """Each child the search scores (compiled probes over ground facts and a background
+    rule, the fused row condition, and the engine's fallback for a four-input literal)
+    covers the positives and negatives that evaluating the whole clause covers."""
+    from objcat.ilp import learner, parse_mode, saturate
+    from objcat.ilp.problem import add_clause_term
+
+    data = synthetic.generate(40, seed=4, clutter=2)
+    rng = np.random.default_rng(0)
+    quads = [Struct("quad", tuple(list_items(s)[i] for i in
+                                  rng.integers(len(list_items(s)), size=4)))
+             for _, s in data.examples for _ in range(4)]
+    checked = []
+    scored = learner._TableCache.child_counts
+    for cls in synthetic.CLASSES:
+        problem = synthetic.problem(data, cls, clauselength=4, nodes=300)
+        kb = problem.background
+        for fact in quads:
+            kb.add_fact(fact)
+        add_clause_term(kb, parse_text("apart(P, Q) :- angle(P, Q, A), A \\= '0+-15'.")[0]
+                        .term)
+        problem.modes += [parse_mode("modeb(1, quad(+plane, +plane, +plane, +plane))"),
+                          parse_mode("modeb(*, apart(+plane, +plane))")]
+        examples = kb.intern_examples(problem.positives + problem.negatives)
+        is_pos = np.arange(len(examples)) < len(problem.positives)
+        for seed in problem.positives[:3]:
+            bottom = saturate(kb, seed, problem.head_mode, problem.body_modes(), 2)
+
+            def checking(self, body, children, bottom=bottom, kb=kb, examples=examples,
+                         is_pos=is_pos):
+                counts = scored(self, body, children)
+                for k, (p, n) in zip(children, counts, strict=True):
+                    lits = [bottom.literals[j].literal for j in body + (k,)]
+                    covered = kb.covers(bottom.head, lits, examples)
+                    assert (p, n) == (int((covered & is_pos).sum()),
+                                      int((covered & ~is_pos).sum())), lits
+                    checked.append(lits[-1].functor)
+                return counts
+
+            monkeypatch.setattr(learner._TableCache, "child_counts", checking)
+            learner.search(kb, bottom, examples, is_pos, problem.settings)
+    assert {"quad", "apart", "angle", "member", "dr_xz"} <= set(checked)
+    assert len(checked) >= 300
