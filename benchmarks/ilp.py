@@ -2,8 +2,9 @@
 
 Until the simulated rescue-arena dataset exists this uses the synthetic plane-set
 problem (``objcat.ilp.synthetic``: 900 examples, 5 classes, about 48k background facts).
-Single process, single core (NumPy's threads are pinned to one before import). Prints
-one JSON line per class (median of ``--repeats`` runs) and a summary line.
+Single process, single core (NumPy's and numba's threads are pinned to one before
+import); one warm-up run first loads the compiled kernels. Prints one JSON line per class
+(median wall and CPU seconds of ``--repeats`` runs) and a summary line.
 Usage: python benchmarks/ilp.py [--examples 900] [--clutter 4] [--clauselength 5]
        python benchmarks/ilp.py --dataset FOLDER    # an objcat dataset (its .b settings)
 """
@@ -12,7 +13,8 @@ from __future__ import annotations
 
 import os
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+             "NUMBA_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
@@ -53,23 +55,28 @@ def main() -> None:
         def make(cls):
             return synthetic.problem(data, cls, clauselength=args.clauselength,
                                      nodes=args.nodes)
+    induce(Problem.from_files(Path(__file__).resolve().parents[1] / "tests/data/trains/trains"))
     for cls in classes:
         runs = []
         for _ in range(args.repeats):
             problem = make(cls)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             theory = induce(problem)
-            runs.append((time.perf_counter() - start, theory))
+            runs.append((time.perf_counter() - start, theory, time.process_time() - cpu))
         seconds = statistics.median(r[0] for r in runs)
+        cpu = statistics.median(r[2] for r in runs)
         theory = runs[0][1]
-        line = {"class": cls, "seconds": round(seconds, 4), "nodes": theory.nodes,
-                "nodes_per_second": round(theory.nodes / seconds, 1),
+        line = {"class": cls, "seconds": round(seconds, 4), "cpu_seconds": round(cpu, 4),
+                "nodes": theory.nodes, "nodes_per_second": round(theory.nodes / seconds, 1),
+                "nodes_per_cpu_second": round(theory.nodes / cpu, 1),
                 "rules": len(theory.rules),
                 "pos_covered_by_first_rule": theory.rules[0].pos,
                 "first_rule": theory.rules[0].clause}
         summary["classes"][cls] = line["seconds"]
+        summary.setdefault("cpu", {})[cls] = line["cpu_seconds"]
         print(json.dumps(line), flush=True)
     summary["max_seconds"] = max(summary["classes"].values())
+    summary["max_cpu_seconds"] = max(summary["cpu"].values())
     if args.dataset:
         print(json.dumps(summary))
         return
