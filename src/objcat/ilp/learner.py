@@ -242,12 +242,12 @@ class _TableCache:
         self.flags: dict = {}
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
-        """Literal k's probe for tables over ``rows.vars`` (ground-fact probes memoised)."""
+        """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
         bound = self.uses[k].intersection(rows.index)
         found = self.probes.get((k, bound))
-        if found is None:
+        if found is None or not found.valid_for(rows):
             found = make_probe(self.kb, self.lits[k].literal, rows)
-            if found is not None and found.fixed:      # ground facts: the same answers
+            if found is not None and (found.fixed or found.done is not None):
                 self.probes[(k, bound)] = found
         return found
 

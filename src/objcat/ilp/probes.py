@@ -110,6 +110,12 @@ class Probe:
     outs: np.ndarray       # (len(keys), len(free)): the free variables' values
     fixed: bool            # ground facts: the same answers for every table
     distinct: bool = True  # no two solutions agree on bound and free variables
+    done: np.ndarray | None = None   # (not fixed, one bound variable) its values answered
+
+    def valid_for(self, rows: Rows) -> bool:
+        """Does the probe hold every answer for the input values in ``rows``?"""
+        return self.fixed or self.done is not None and \
+            _covers(self.done, rows.m[:, rows.index[self.bound[0]]])
 
 
 _EMPTY = np.zeros(0, dtype=np.int64)
@@ -123,7 +129,7 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
     if key in TESTS:
         return None
     args = literal.args if isinstance(literal, Struct) else ()
-    pattern, bound, free = [], [], []
+    pattern, bound, free, unknown = [], [], [], False
     for arg in args:
         if isinstance(arg, Var):
             group = bound if arg in rows.index else free
@@ -134,13 +140,11 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
             if not _ground_atomic(arg):
                 return None
             sid = kb.symbols.lookup(arg)
-            if sid is None and key not in BUILTINS:
-                return Probe(tuple(bound), tuple(free), _EMPTY, np.zeros((0, 0), np.int64),
-                             True)
+            unknown |= sid is None and key not in BUILTINS    # a constant no fact has
             pattern.append(("c", sid))
     if len(bound) > MAX_KEY_VARS or len(kb.symbols) >= 2 ** KEY_BITS:
         return None
-    if not kb.defined(key):
+    if unknown or not kb.defined(key):
         return Probe(tuple(bound), tuple(free), _EMPTY, np.zeros((0, len(free)), np.int64),
                      True)
     facts_only = key not in BUILTINS and key not in kb.rules
@@ -154,7 +158,8 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
     found = kb._probes.get(cache_key)
     column = rows.m[:, rows.index[bound[0]]] if len(bound) == 1 else None
     if found is not None and column is not None and _covers(found[4], column):
-        return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3])
+        return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3],
+                     found[4])
     inpos, invals = [], []
     for pos, (kind, ref) in enumerate(pattern):
         if kind == "b":
@@ -174,12 +179,13 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
         keys, outs = _probe_arrays(rel, pattern, len(free))
         found = (rel, keys, outs, _all_distinct(keys, outs), done)
     if column is not None and len(column):     # the answers for these inputs are all in
-        top = int(column.max()) + 1
-        if top > len(done):
-            done = np.concatenate([done, np.zeros(top - len(done), dtype=bool)])
+        # a new array: probes handed out before keep their own (older keys, fewer inputs)
+        done = np.concatenate([done, np.zeros(max(int(column.max()) + 1 - len(done), 0),
+                                              dtype=bool)])
         done[column] = True
     kb._probes[cache_key] = found = found[:4] + (done,)
-    return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3])
+    return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3],
+                 done if column is not None else None)
 
 
 def _all_distinct(keys: np.ndarray, outs: np.ndarray) -> bool:
