@@ -196,9 +196,13 @@ def _all_distinct(keys: np.ndarray, outs: np.ndarray) -> bool:
     return len(np.unique(both, axis=0)) == len(keys)
 
 
-def _covers(done: np.ndarray, column: np.ndarray) -> bool:
+@njit(cache=True)
+def _covers(done, column):
     """Were the answers for every value in ``column`` computed already?"""
-    return not len(column) or (int(column.max()) < len(done) and bool(done[column].all()))
+    for v in column:
+        if v >= len(done) or not done[v]:
+            return False
+    return True
 
 
 def _ground_atomic(arg) -> bool:
