@@ -29,8 +29,8 @@ from objcat.ilp.probes import (
     Arena,
     Probe,
     Rows,
-    _first_rows,
     child_counts,
+    first_rows,
     hit_rows,
     join_rows,
     make_probe,
@@ -286,7 +286,7 @@ class _TableCache:
             return self.filter(rows, k)
         joined = join_rows(rows, probe)
         if not probe.distinct:
-            first = _first_rows(joined.m)
+            first = first_rows(joined.m)
             if len(first) < len(joined):
                 joined = Rows(joined.m[first], joined.vars)
         return joined

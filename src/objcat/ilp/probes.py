@@ -72,13 +72,13 @@ class Rows:
             return self
         m = self.m[:, [0] + [self.column(v) for v in names]]
         if len(m) > 1:
-            first = _first_rows(m)
+            first = first_rows(m)
             if len(first) < len(m):
                 m = m[first]
         return Rows(np.ascontiguousarray(m), names)
 
 
-def _first_rows(m: np.ndarray) -> np.ndarray:
+def first_rows(m: np.ndarray) -> np.ndarray:
     """Sorted indices of the first occurrence of each distinct row of ``m``.
 
     Rows come grouped by example (column 0), so duplicates are looked for within each
@@ -400,7 +400,7 @@ def _filter(m, spec, data):
 
 @njit(cache=True)
 def _first_in_groups(m):
-    """``_first_rows`` when the non-example columns pack into 63 bits, else ``[-1]``."""
+    """``first_rows`` when the non-example columns pack into 63 bits, else ``[-1]``."""
     n = m.shape[0]
     bits = np.zeros(m.shape[1] - 1, dtype=np.int64)
     for j in range(len(bits)):
