@@ -26,119 +26,201 @@ from __future__ import annotations
 
 import math
 
+import llvmlite.binding as llvm
 import numba
 import numpy as np
 
 from objcat.errors import InputError
 
 _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}  # IEEE NaN semantics kept
+# The stencil loop reads 36 samples at run-time offsets and writes the surfels, so LLVM must
+# check at run time that the output does not overlap the input: about 40 pointer checks,
+# while its defaults allow 8 and leave the loop scalar (2x slower). Raising the limits
+# (process-wide, at compile time only) lets it vectorise; the checks cost a few
+# comparisons per run of pixels, and they keep every loop correct.
+llvm.set_option("", "-runtime-memory-check-threshold=512")
+llvm.set_option("", "-vectorize-memory-check-threshold=1024")
 SURFEL_CHANNELS = 8
 """Surfel layout: x, y, z, nx, ny, nz, curvature, unused. One pixel's data shares a cache
 line, which halves the memory traffic of region growing's scattered neighbour reads."""
 
 
 @numba.njit(cache=True, inline="always", fastmath=_FAST)
-def _sample(points: np.ndarray, r: int, c: int, h: int, w: int, cz: float, limit: float
-            ) -> tuple[bool, float, float, float]:
-    """Point (r, c) if it exists, is valid and within ``limit`` of depth ``cz``."""
-    if r < 0 or r >= h or c < 0 or c >= w:
-        return False, 0.0, 0.0, 0.0
-    z = points[r, c, 2]
-    if not abs(z - cz) <= limit:  # also false for NaN
-        return False, 0.0, 0.0, 0.0
-    return True, points[r, c, 0], points[r, c, 1], z
+def _pair(x: np.ndarray, y: np.ndarray, z: np.ndarray, ia: int, ib: int, cx: float,
+          cy: float, cz: float, limit: float, bend: float
+          ) -> tuple[int, float, float, float, float, float, float, float, float, float]:
+    """Tangent (central difference of samples a and b, one-sided if one is missing) and
+    the scatter terms of the samples about the centre; count 0 when both are missing.
+
+    A sample is missing when its depth differs from the centre's by more than ``limit``
+    (NaN: invalid or outside the image). A surface is locally linear in depth, so when the
+    second difference ``|za + zb - 2 zc|`` exceeds ``bend`` one sample lies across a
+    discontinuity: the one with the larger depth step is dropped (a slanted plane passes
+    the first-order ``limit`` with big steps on both sides, a jump shows only on one).
+    Loads first, then selects only: the caller's loop over pixels vectorises."""
+    ax, ay, az = np.float64(x[ia]) - cx, np.float64(y[ia]) - cy, np.float64(z[ia]) - cz
+    bx, by, bz = np.float64(x[ib]) - cx, np.float64(y[ib]) - cy, np.float64(z[ib]) - cz
+    da, db = abs(az), abs(bz)
+    ok_a, ok_b = da <= limit, db <= limit  # false for NaN
+    jump = ok_a & ok_b & (abs(az + bz) > bend)
+    a_far = da > db
+    ok_a = ok_a & (not (jump & a_far))
+    ok_b = ok_b & (not (jump & (not a_far)))
+    ax, ay, az = (ax, ay, az) if ok_a else (0.0, 0.0, 0.0)  # a zero offset adds nothing
+    bx, by, bz = (bx, by, bz) if ok_b else (0.0, 0.0, 0.0)
+    scale = 1.0 if ok_a & ok_b else 2.0
+    return ((1 if ok_a | ok_b else 0), scale * (bx - ax), scale * (by - ay),
+            scale * (bz - az), ax * ax + bx * bx, ax * ay + bx * by, ax * az + bx * bz,
+            ay * ay + by * by, ay * az + by * bz, az * az + bz * bz)
+
+
+_NO_SUMS = (0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @numba.njit(cache=True, inline="always", fastmath=_FAST)
-def _pair(points: np.ndarray, ra: int, ca: int, rb: int, cb: int, h: int, w: int,
-          cx: float, cy: float, cz: float, limit: float, bend: float
-          ) -> tuple[bool, float, float, float, float, float, float, float, float, float]:
-    """Tangent (central difference of samples a and b, one-sided if one is missing) and
-    the scatter terms of the samples about the centre; False when both are missing.
+def _pairs(sums: tuple, x: np.ndarray, y: np.ndarray, z: np.ndarray, i: int, j: np.uint64,
+           k: int, s: int, half: int, wp: int, cx: float, cy: float, cz: float, tol: float
+           ) -> tuple:
+    """``sums`` (count, tangent of the horizontal pairs; the same of the vertical ones;
+    scatter) plus the pair left/right of the centre on row ``k * half`` and the pair
+    above/below it on column ``k * half``; the centre is at flat padded index i + j (i a
+    run's first pixel, j unsigned; wp the padded width)."""
+    nh, hx, hy, hz, nv, vx, vy, vz, sxx, sxy, sxz, syy, syz, szz = sums
+    limit, bend = tol * (s + abs(k) * half), 2.0 * tol  # bend: a jump, not a slant
+    r = i + k * half * wp
+    ok, dx, dy, dz, a0, a1, a2, a3, a4, a5 = _pair(
+        x, y, z, np.uint64(r - s) + j, np.uint64(r + s) + j, cx, cy, cz, limit, bend)
+    nh, hx, hy, hz = nh + ok, hx + dx, hy + dy, hz + dz
+    sxx, sxy, sxz, syy, syz, szz = sxx + a0, sxy + a1, sxz + a2, syy + a3, syz + a4, szz + a5
+    c = i + k * half
+    ok, dx, dy, dz, a0, a1, a2, a3, a4, a5 = _pair(
+        x, y, z, np.uint64(c - s * wp) + j, np.uint64(c + s * wp) + j, cx, cy, cz, limit, bend)
+    nv, vx, vy, vz = nv + ok, vx + dx, vy + dy, vz + dz
+    sxx, sxy, sxz, syy, syz, szz = sxx + a0, sxy + a1, sxz + a2, syy + a3, syz + a4, szz + a5
+    return nh, hx, hy, hz, nv, vx, vy, vz, sxx, sxy, sxz, syy, syz, szz
 
-    A surface is locally linear in depth, so when the second difference
-    ``|za + zb - 2 zc|`` exceeds ``bend`` one sample lies across a discontinuity: the one
-    with the larger depth step is dropped (a slanted plane passes the first-order
-    ``limit`` with big steps on both sides, a jump shows only on one)."""
-    ok_a, ax, ay, az = _sample(points, ra, ca, h, w, cz, limit)
-    ok_b, bx, by, bz = _sample(points, rb, cb, h, w, cz, limit)
-    if ok_a and ok_b and abs(az + bz - 2.0 * cz) > bend:
-        if abs(az - cz) > abs(bz - cz):
-            ok_a = False
-        else:
-            ok_b = False
-    if not ok_a:
-        ax, ay, az = cx, cy, cz  # a zero offset adds nothing to the scatter
-    if not ok_b:
-        bx, by, bz = cx, cy, cz
-    scale = 1.0 if ok_a and ok_b else 2.0
-    ax_, ay_, az_ = ax - cx, ay - cy, az - cz
-    bx_, by_, bz_ = bx - cx, by - cy, bz - cz
-    return (ok_a or ok_b, scale * (bx - ax), scale * (by - ay), scale * (bz - az),
-            ax_ * ax_ + bx_ * bx_, ax_ * ay_ + bx_ * by_, ax_ * az_ + bx_ * bz_,
-            ay_ * ay_ + by_ * by_, ay_ * az_ + by_ * bz_, az_ * az_ + bz_ * bz_)
+
+@numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
+def _write(o: np.ndarray, q: int, j: np.uint64, sums: tuple, cx: float, cy: float,
+           cz: float) -> None:
+    """Surfel q + j of the flat output from the sums: normal = v x h facing the sensor,
+    curvature = n^T S n / trace S; NaN normal and curvature without a tangent in both
+    directions."""
+    nh, hx, hy, hz, nv, vx, vy, vz, sxx, sxy, sxz, syy, syz, szz = sums
+    nx = vy * hz - vz * hy
+    ny = vz * hx - vx * hz
+    nz = vx * hy - vy * hx
+    norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+    norm = -norm if nx * cx + ny * cy + nz * cz > 0.0 else norm  # face the sensor
+    nx, ny, nz = nx / norm, ny / norm, nz / norm
+    trace = sxx + syy + szz
+    var = (nx * nx * sxx + ny * ny * syy + nz * nz * szz
+           + 2.0 * (nx * ny * sxy + nx * nz * sxz + ny * nz * syz))
+    curvature = var / trace if trace > 0.0 else 0.0
+    ok = (nh > 0) & (nv > 0) & (norm != 0.0)
+    q = np.uint64(SURFEL_CHANNELS * q) + np.uint64(SURFEL_CHANNELS) * j  # constant stride
+    u = np.uint64  # unsigned + signed would be float in numba: every offset unsigned
+    o[q], o[q + u(1)], o[q + u(2)] = cx, cy, cz
+    o[q + u(3)] = nx if ok else np.nan
+    o[q + u(4)] = ny if ok else np.nan
+    o[q + u(5)] = nz if ok else np.nan
+    o[q + u(6)] = curvature if ok else np.nan
+    o[q + u(7)] = 0.0
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FAST)
+def _centre(x: np.ndarray, y: np.ndarray, z: np.ndarray, i: int, j: np.uint64,
+            max_depth_change: float) -> tuple[float, float, float, float]:
+    """Point and depth tolerance of the centre pixel at flat index i + j (abs: tolerate
+    clouds whose forward axis is -z)."""
+    c = np.uint64(i) + j
+    cz = np.float64(z[c])
+    return np.float64(x[c]), np.float64(y[c]), cz, max_depth_change * abs(cz)
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _run(x: np.ndarray, y: np.ndarray, z: np.ndarray, o: np.ndarray, base: int,
+         out_start: int, u0: int, u1: int, s: int, half: int, band: int, wp: int,
+         max_depth_change: float) -> None:
+    """Surfels of pixels u0..u1-1 of one row (flat start ``base`` in the padded planar
+    input, surfel ``out_start`` in the flat output ``o``), all with stencil
+    half-width ``s``: every sample is at a fixed offset and the body has no branches.
+    With the presets' ``band == 1`` the three sample rows are unrolled, so the loop over
+    pixels vectorises; other bands loop over the rows."""
+    # unsigned offsets from the run's first pixel: the indices are affine in the loop
+    # counter without wraparound selects, so the loads and stores vectorise
+    i, q = base + u0, out_start + u0
+    if band == 1:  # a separate loop: a branch or inner loop in the body stops vectorising
+        for u in range(u1 - u0):
+            j = np.uint64(u)
+            cx, cy, cz, tol = _centre(x, y, z, i, j, max_depth_change)
+            sums = _pairs(_NO_SUMS, x, y, z, i, j, -1, s, half, wp, cx, cy, cz, tol)
+            sums = _pairs(sums, x, y, z, i, j, 0, s, half, wp, cx, cy, cz, tol)
+            sums = _pairs(sums, x, y, z, i, j, 1, s, half, wp, cx, cy, cz, tol)
+            _write(o, q, j, sums, cx, cy, cz)
+        return
+    for u in range(u1 - u0):
+        j = np.uint64(u)
+        cx, cy, cz, tol = _centre(x, y, z, i, j, max_depth_change)
+        sums = _NO_SUMS
+        for k in range(-band, band + 1):
+            sums = _pairs(sums, x, y, z, i, j, k, s, half, wp, cx, cy, cz, tol)
+        _write(o, q, j, sums, cx, cy, cz)
+
+
+@numba.njit(cache=True, inline="always")
+def _stencil(z: float, scale_per_m: float, min_px: int, max_px: int) -> int:
+    """Depth-adaptive stencil half-width (pixels) at depth z (finite)."""
+    return min(max_px, max(min_px, int(scale_per_m * abs(z) + 0.5)))
+
+
+@numba.njit(cache=True)
+def _padded_planes(points: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flat x, y, z planes of an (H, W, 3) cloud with a NaN border ``pad`` pixels wide:
+    every stencil sample is then a plain load (outside the image it is NaN and fails the
+    depth test like an invalid pixel)."""
+    h, w = points.shape[0], points.shape[1]
+    wp = w + 2 * pad
+    planes = np.empty((3, (h + 2 * pad) * wp), dtype=np.float32)
+    planes[:, :pad * wp] = np.nan
+    planes[:, (h + pad) * wp:] = np.nan
+    for v in range(h):
+        row = (v + pad) * wp
+        planes[:, row:row + pad] = np.nan
+        planes[:, row + pad + w:row + wp] = np.nan
+        for c in range(3):
+            planes[c, row + pad:row + pad + w] = points[v, :, c]
+    return planes[0], planes[1], planes[2]
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
 def _organized_surfels(points: np.ndarray, scale_per_m: float, min_px: int, max_px: int,
                        max_depth_change: float, band: int) -> np.ndarray:
     h, w = points.shape[0], points.shape[1]
+    pad = max(max_px, band * max(1, max_px // 2))  # the farthest sample offset
+    wp = w + 2 * pad
+    x, y, z = _padded_planes(points, pad)
     out = np.empty((h + 2, w + 2, SURFEL_CHANNELS), dtype=np.float32)
     out[0, :, :] = np.nan  # a one-pixel invalid border: neighbours need no bounds checks
     out[h + 1, :, :] = np.nan
     out[:, 0, :] = np.nan
     out[:, w + 1, :] = np.nan
+    flat = out.reshape(-1)
     for v in numba.prange(h):
-        o = out[v + 1]
-        for u in range(w):
-            cx, cy, cz = points[v, u, 0], points[v, u, 1], points[v, u, 2]
-            o[u + 1, 0], o[u + 1, 1], o[u + 1, 2] = cx, cy, cz
-            o[u + 1, 3] = o[u + 1, 4] = o[u + 1, 5] = o[u + 1, 6] = np.nan
-            o[u + 1, 7] = 0.0
-            if not (cz == cz):
-                continue
-            depth = abs(cz)  # tolerate clouds whose forward axis is -z
-            s = min(max_px, max(min_px, int(scale_per_m * depth + 0.5)))
-            half = max(1, s // 2)
-            tol = max_depth_change * depth
-            bend = 2.0 * tol  # second-difference bound: a jump, not a slant
-            hx = hy = hz = vx = vy = vz = 0.0
-            sxx = sxy = sxz = syy = syz = szz = 0.0
-            nh = nv = 0
-            for k in range(-band, band + 1):
-                limit = tol * (s + abs(k) * half)
-                r = v + k * half  # a pair left/right of the centre on row r
-                ok, dx, dy, dz, a0, a1, a2, a3, a4, a5 = _pair(
-                    points, r, u - s, r, u + s, h, w, cx, cy, cz, limit, bend)
-                if ok:
-                    nh += 1
-                    hx, hy, hz = hx + dx, hy + dy, hz + dz
-                    sxx, sxy, sxz = sxx + a0, sxy + a1, sxz + a2
-                    syy, syz, szz = syy + a3, syz + a4, szz + a5
-                c = u + k * half  # a pair above/below the centre on column c
-                ok, dx, dy, dz, a0, a1, a2, a3, a4, a5 = _pair(
-                    points, v - s, c, v + s, c, h, w, cx, cy, cz, limit, bend)
-                if ok:
-                    nv += 1
-                    vx, vy, vz = vx + dx, vy + dy, vz + dz
-                    sxx, sxy, sxz = sxx + a0, sxy + a1, sxz + a2
-                    syy, syz, szz = syy + a3, syz + a4, szz + a5
-            if nh == 0 or nv == 0:
-                continue
-            nx = vy * hz - vz * hy
-            ny = vz * hx - vx * hz
-            nz = vx * hy - vy * hx
-            norm = math.sqrt(nx * nx + ny * ny + nz * nz)
-            if norm <= 0.0:
-                continue
-            if nx * cx + ny * cy + nz * cz > 0.0:  # face the sensor at the origin
-                norm = -norm
-            nx, ny, nz = nx / norm, ny / norm, nz / norm
-            o[u + 1, 3], o[u + 1, 4], o[u + 1, 5] = nx, ny, nz
-            trace = sxx + syy + szz
-            var = (nx * nx * sxx + ny * ny * syy + nz * nz * szz
-                   + 2.0 * (nx * ny * sxy + nx * nz * sxz + ny * nz * syz))
-            o[u + 1, 6] = var / trace if trace > 0.0 else 0.0
+        base = (v + pad) * wp + pad
+        out_start = (v + 1) * (w + 2) + 1
+        u = 0
+        while u < w:  # runs of equal stencil width (invalid pixels join any run)
+            end = u
+            while end < w and not z[base + end] == z[base + end]:
+                end += 1
+            s = _stencil(z[base + end], scale_per_m, min_px, max_px) if end < w else min_px
+            while end < w and (not z[base + end] == z[base + end] or _stencil(
+                    z[base + end], scale_per_m, min_px, max_px) == s):
+                end += 1
+            _run(x, y, z, flat, base, out_start, u, end, s, max(1, s // 2), band, wp,
+                 max_depth_change)
+            u = end
     return out
 
 
