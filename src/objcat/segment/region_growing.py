@@ -31,6 +31,9 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from objcat.cloud import Cloud
 from objcat.errors import InputError
@@ -71,6 +74,24 @@ class Segmentation:
 
 
 # --------------------------------------------------------------------------- kernels
+@intrinsic
+def _prefetch(typingctx, array, index):
+    """Hint the CPU to fetch ``array[index]`` into cache (``llvm.prefetch``: no effect on
+    results, no fault for any address)."""
+    def codegen(context, builder, signature, args):
+        array_type = signature.args[0]
+        view = context.make_array(array_type)(context, builder, args[0])
+        byte_pointer = ir.IntType(8).as_pointer()
+        pointer = builder.bitcast(builder.gep(view.data, [args[1]]), byte_pointer)
+        i32 = ir.IntType(32)
+        function = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [byte_pointer, i32, i32, i32]),
+            "llvm.prefetch.p0")
+        builder.call(function, [pointer, i32(0), i32(3), i32(1)])  # read, keep, data
+        return context.get_dummy_value()
+    return types.void(array, types.intp), codegen
+
+
 @numba.njit(cache=True)
 def _seed_order(surfels: np.ndarray, max_curvature: float) -> np.ndarray:
     """Flat indices of points with a normal and curvature <= max, by increasing curvature
@@ -254,6 +275,9 @@ def _grow(sf: np.ndarray, w: int, graph: np.ndarray, eight: bool, gap: float,
                 labels[q] = region
                 queue[tail] = q
                 tail += 1
+                if organized:  # q's neighbours are read one ring later: fetch them now
+                    _prefetch(sf, q * SURFEL_CHANNELS + w * SURFEL_CHANNELS)
+                    _prefetch(sf, q * SURFEL_CHANNELS - w * SURFEL_CHANNELS)
                 dx, dy, dz = x - rx, y - ry, z - rz
                 m0 += 1.0
                 m1 += dx
@@ -332,6 +356,9 @@ def _absorb(sf: np.ndarray, labels: np.ndarray, planes: np.ndarray, sizes: np.nd
                 sizes[best] += 1
                 queue[tail] = q
                 tail += 1
+                if organized:  # as in growing: the next ring's reads
+                    _prefetch(sf, q * SURFEL_CHANNELS + w * SURFEL_CHANNELS)
+                    _prefetch(sf, q * SURFEL_CHANNELS - w * SURFEL_CHANNELS)
 
 
 @numba.njit(cache=True)
