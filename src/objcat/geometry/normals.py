@@ -101,11 +101,11 @@ def _pairs(sums: tuple, x: np.ndarray, y: np.ndarray, z: np.ndarray, i: int, j: 
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def _write(o: np.ndarray, q: int, j: np.uint64, sums: tuple, cx: float, cy: float,
-           cz: float) -> None:
-    """Surfel q + j of the flat output from the sums: normal = v x h facing the sensor,
-    curvature = n^T S n / trace S; NaN normal and curvature without a tangent in both
-    directions."""
+def _write(o: np.ndarray, curv: np.ndarray, q: int, j: np.uint64, sums: tuple, cx: float,
+           cy: float, cz: float) -> None:
+    """Surfel q + j of the flat output (its curvature also in ``curv``) from the sums:
+    normal = v x h facing the sensor, curvature = n^T S n / trace S; NaN normal and
+    curvature without a tangent in both directions."""
     nh, hx, hy, hz, nv, vx, vy, vz, sxx, sxy, sxz, syy, syz, szz = sums
     nx = vy * hz - vz * hy
     ny = vz * hx - vx * hz
@@ -118,13 +118,13 @@ def _write(o: np.ndarray, q: int, j: np.uint64, sums: tuple, cx: float, cy: floa
            + 2.0 * (nx * ny * sxy + nx * nz * sxz + ny * nz * syz))
     curvature = var / trace if trace > 0.0 else 0.0
     ok = (nh > 0) & (nv > 0) & (norm != 0.0)
-    q = np.uint64(SURFEL_CHANNELS * q) + np.uint64(SURFEL_CHANNELS) * j  # constant stride
+    q0, q = q, np.uint64(SURFEL_CHANNELS * q) + np.uint64(SURFEL_CHANNELS) * j  # fixed stride
     u = np.uint64  # unsigned + signed would be float in numba: every offset unsigned
     o[q], o[q + u(1)], o[q + u(2)] = cx, cy, cz
     o[q + u(3)] = nx if ok else np.nan
     o[q + u(4)] = ny if ok else np.nan
     o[q + u(5)] = nz if ok else np.nan
-    o[q + u(6)] = curvature if ok else np.nan
+    o[q + u(6)] = curv[u(q0) + j] = curvature if ok else np.nan
     o[q + u(7)] = 0.0
 
 
@@ -139,11 +139,12 @@ def _centre(x: np.ndarray, y: np.ndarray, z: np.ndarray, i: int, j: np.uint64,
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _run(x: np.ndarray, y: np.ndarray, z: np.ndarray, o: np.ndarray, base: int,
+def _run(x: np.ndarray, y: np.ndarray, z: np.ndarray, o: np.ndarray, curv: np.ndarray,
+         base: int,
          out_start: int, u0: int, u1: int, s: int, half: int, band: int, wp: int,
          max_depth_change: float) -> None:
     """Surfels of pixels u0..u1-1 of one row (flat start ``base`` in the padded planar
-    input, surfel ``out_start`` in the flat output ``o``), all with stencil
+    input, surfel ``out_start`` in the flat outputs ``o`` and ``curv``), all with stencil
     half-width ``s``: every sample is at a fixed offset and the body has no branches.
     With the presets' ``band == 1`` the three sample rows are unrolled, so the loop over
     pixels vectorises; other bands loop over the rows."""
@@ -157,7 +158,7 @@ def _run(x: np.ndarray, y: np.ndarray, z: np.ndarray, o: np.ndarray, base: int,
             sums = _pairs(_NO_SUMS, x, y, z, i, j, -1, s, half, wp, cx, cy, cz, tol)
             sums = _pairs(sums, x, y, z, i, j, 0, s, half, wp, cx, cy, cz, tol)
             sums = _pairs(sums, x, y, z, i, j, 1, s, half, wp, cx, cy, cz, tol)
-            _write(o, q, j, sums, cx, cy, cz)
+            _write(o, curv, q, j, sums, cx, cy, cz)
         return
     for u in range(u1 - u0):
         j = np.uint64(u)
@@ -165,7 +166,7 @@ def _run(x: np.ndarray, y: np.ndarray, z: np.ndarray, o: np.ndarray, base: int,
         sums = _NO_SUMS
         for k in range(-band, band + 1):
             sums = _pairs(sums, x, y, z, i, j, k, s, half, wp, cx, cy, cz, tol)
-        _write(o, q, j, sums, cx, cy, cz)
+        _write(o, curv, q, j, sums, cx, cy, cz)
 
 
 @numba.njit(cache=True, inline="always")
@@ -206,6 +207,9 @@ def _organized_surfels(points: np.ndarray, scale_per_m: float, min_px: int, max_
     out[:, 0, :] = np.nan
     out[:, w + 1, :] = np.nan
     flat = out.reshape(-1)
+    curvature = np.empty((h + 2) * (w + 2), dtype=np.float32)  # compact: for seed sorting
+    grid = curvature.reshape(h + 2, w + 2)
+    grid[0, :] = grid[h + 1, :] = grid[:, 0] = grid[:, w + 1] = np.nan
     for v in numba.prange(h):
         base = (v + pad) * wp + pad
         out_start = (v + 1) * (w + 2) + 1
@@ -218,10 +222,10 @@ def _organized_surfels(points: np.ndarray, scale_per_m: float, min_px: int, max_
             while end < w and (not z[base + end] == z[base + end] or _stencil(
                     z[base + end], scale_per_m, min_px, max_px) == s):
                 end += 1
-            _run(x, y, z, flat, base, out_start, u, end, s, max(1, s // 2), band, wp,
-                 max_depth_change)
+            _run(x, y, z, flat, curvature, base, out_start, u, end, s, max(1, s // 2), band,
+                 wp, max_depth_change)
             u = end
-    return out
+    return out, curvature
 
 
 def organized_surfels(points: np.ndarray, scale_per_m: float = 6.0, min_px: int = 2,
@@ -233,6 +237,17 @@ def organized_surfels(points: np.ndarray, scale_per_m: float = 6.0, min_px: int 
     Parameters as for :func:`organized_normals`; the packed, padded layout is what region
     growing reads.
     """
+    return organized_surfels_and_curvature(points, scale_per_m, min_px, max_px,
+                                           max_depth_change, band)[0]
+
+
+def organized_surfels_and_curvature(points: np.ndarray, scale_per_m: float = 6.0,
+                                    min_px: int = 2, max_px: int = 12,
+                                    max_depth_change: float = 0.02, band: int = 1
+                                    ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`organized_surfels` and their curvature channel as a compact flat
+    ((H + 2) * (W + 2),) array: region growing sorts its seeds by curvature, and reading
+    one channel out of the 32-byte surfels costs a pass over all of them."""
     points = np.asarray(points, dtype=np.float32)
     if points.ndim != 3 or points.shape[-1] != 3:
         raise InputError("points", f"organized normals need (H, W, 3), got {points.shape}")

@@ -37,7 +37,11 @@ from numba.extending import intrinsic
 
 from objcat.cloud import Cloud
 from objcat.errors import InputError
-from objcat.geometry.normals import SURFEL_CHANNELS, knn_surfels, organized_surfels
+from objcat.geometry.normals import (
+    SURFEL_CHANNELS,
+    knn_surfels,
+    organized_surfels_and_curvature,
+)
 from objcat.geometry.plane import Plane
 from objcat.geometry.plane_attributes import planes_from_labels
 from objcat.segment.params import KINECT_PARAMS, SegmentationParams
@@ -93,15 +97,15 @@ def _prefetch(typingctx, array, index):
 
 
 @numba.njit(cache=True)
-def _seed_order(surfels: np.ndarray, max_curvature: float) -> np.ndarray:
+def _seed_order(curvature: np.ndarray, max_curvature: float) -> np.ndarray:
     """Flat indices of points with a normal and curvature <= max, by increasing curvature
     (counting sort into bins: O(n), stable, so ties keep raster order)."""
-    n = surfels.shape[0]
+    n = curvature.shape[0]
     counts = np.zeros(_SEED_BINS + 1, dtype=np.int64)
     bins = np.empty(n, dtype=np.int16)
     scale = _SEED_BINS / max_curvature
     for i in range(n):
-        c = surfels[i, 6]
+        c = curvature[i]
         b = -1
         if c <= max_curvature:  # false for NaN: no normal
             b = min(int(c * scale), _SEED_BINS - 1)
@@ -222,8 +226,8 @@ def _connected(sf: np.ndarray, p: int, q: int, organized: bool, gap: float) -> b
 
 
 @numba.njit(cache=True)
-def _grow(sf: np.ndarray, w: int, graph: np.ndarray, eight: bool, gap: float,
-          cos_angle: float, cos_plane: float, dist_base: float, dist_quad: float,
+def _grow(sf: np.ndarray, curvature: np.ndarray, w: int, graph: np.ndarray, eight: bool,
+          gap: float, cos_angle: float, cos_plane: float, dist_base: float, dist_quad: float,
           max_seed_curvature: float, min_size: int
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Region labels (flat int32, in creation order; DROPPED for too-small regions), the
@@ -240,7 +244,7 @@ def _grow(sf: np.ndarray, w: int, graph: np.ndarray, eight: bool, gap: float,
     planes = np.zeros((16, 4))
     sizes = np.zeros(16, dtype=np.int64)
     n_regions = 0
-    for seed in _seed_order(sf, max_seed_curvature):
+    for seed in _seed_order(curvature, max_seed_curvature):
         if labels[seed] != FREE:
             continue
         region = n_regions
@@ -406,15 +410,16 @@ def segment_planes(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS,
     start = clock()
     points = cloud.points
     if cloud.is_organized:
-        surfels = organized_surfels(points, params.normal_scale_per_m, params.normal_min_px,
-                                    params.normal_max_px, params.max_depth_change,
-                                    params.normal_band)
+        surfels, curvature = organized_surfels_and_curvature(
+            points, params.normal_scale_per_m, params.normal_min_px, params.normal_max_px,
+            params.max_depth_change, params.normal_band)
         w = cloud.shape[1] + 2  # the padded grid
         graph = np.zeros((0, 0), dtype=np.int64)
         gap = params.max_depth_change
         t_normals = clock()
     else:
         surfels = knn_surfels(points, params.knn)
+        curvature = np.ascontiguousarray(surfels[:, 6])
         t_normals = clock()
         w = 0
         graph = _knn_graph(points.astype(np.float64), params.knn)
@@ -422,9 +427,9 @@ def segment_planes(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS,
     flat = surfels.reshape(-1, SURFEL_CHANNELS)
     cos_plane = math.cos(math.radians(params.plane_angle_deg))
     labels, planes, sizes, _ = _grow(
-        flat, w, graph, params.eight_connected, gap, math.cos(math.radians(params.angle_deg)),
-        cos_plane, params.distance_base_m, params.distance_per_m2, params.max_seed_curvature,
-        params.min_region_size)
+        flat, curvature, w, graph, params.eight_connected, gap,
+        math.cos(math.radians(params.angle_deg)), cos_plane, params.distance_base_m,
+        params.distance_per_m2, params.max_seed_curvature, params.min_region_size)
     if params.absorb_px:
         _absorb(flat, labels, planes, sizes, w, graph, params.eight_connected, gap,
                 cos_plane, params.absorb_distance * params.distance_base_m,
