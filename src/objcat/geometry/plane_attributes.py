@@ -22,16 +22,6 @@ import numpy as np
 from objcat.geometry.plane import Plane, plane_id
 
 
-@numba.njit(cache=True, inline="always")
-def _flush(m: np.ndarray, box: np.ndarray, lab: int, acc: np.ndarray) -> None:
-    """Add one run's sums and bounding box to its label's."""
-    for k in range(10):
-        m[lab, k] += acc[k]
-    for k in range(3):
-        box[lab, k] = min(box[lab, k], acc[10 + k])
-        box[lab, 3 + k] = max(box[lab, 3 + k], acc[13 + k])
-
-
 @numba.njit(cache=True)
 def _moments(points: np.ndarray, labels: np.ndarray, n_labels: int, height: int, width: int
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -39,8 +29,8 @@ def _moments(points: np.ndarray, labels: np.ndarray, n_labels: int, height: int,
     point, the reference, bbox (min, max), and the flat index of the first and last pixel
     of every row and column (-1 where the region is absent). Unorganized: height = 0.
 
-    Labels come in runs along a row, so sums gather in locals over a run and reach the
-    per-label arrays once per run, not once per point."""
+    Labels come in runs along a row, so sums gather in local variables (registers) over a
+    run and reach the per-label arrays once per run, not once per point."""
     m = np.zeros((n_labels, 10))
     ref = np.full((n_labels, 3), np.nan)
     box = np.empty((n_labels, 6))
@@ -48,60 +38,55 @@ def _moments(points: np.ndarray, labels: np.ndarray, n_labels: int, height: int,
     box[:, 3:] = -np.inf
     rows = np.full((n_labels, max(height, 1), 2), -1, dtype=np.int64)
     cols = np.full((n_labels, max(width, 1), 2), -1, dtype=np.int64)
-    acc = np.zeros(16)
     n = labels.shape[0]
     row_len = width if height > 0 else max(n, 1)
-    current = -1
-    rx = ry = rz = 0.0
     for start in range(0, n, row_len):
         r = start // row_len
-        if current >= 0:  # runs end with the row: its first pixel must be recorded
-            _flush(m, box, current, acc)
-        current = -1
-        for i in range(start, min(start + row_len, n)):
+        end = min(start + row_len, n)
+        i = start
+        while i < end:
             lab = labels[i]
-            if lab != current:
-                if current >= 0:
-                    _flush(m, box, current, acc)
-                current = lab
-                if lab < 0:
-                    continue
-                if ref[lab, 0] != ref[lab, 0]:
-                    ref[lab, 0], ref[lab, 1], ref[lab, 2] = points[i, 0], points[i, 1], points[i, 2]
-                rx, ry, rz = ref[lab, 0], ref[lab, 1], ref[lab, 2]
-                acc[:10] = 0.0
-                acc[10:13] = np.inf
-                acc[13:] = -np.inf
-                if height > 0 and rows[lab, r, 0] < 0:
-                    rows[lab, r, 0] = i  # raster order: the first hit is the leftmost
             if lab < 0:
+                i += 1
                 continue
-            x, y, z = points[i, 0], points[i, 1], points[i, 2]
-            dx, dy, dz = x - rx, y - ry, z - rz
-            acc[0] += 1.0
-            acc[1] += dx
-            acc[2] += dy
-            acc[3] += dz
-            acc[4] += dx * dx
-            acc[5] += dx * dy
-            acc[6] += dx * dz
-            acc[7] += dy * dy
-            acc[8] += dy * dz
-            acc[9] += dz * dz
-            acc[10] = min(acc[10], x)
-            acc[11] = min(acc[11], y)
-            acc[12] = min(acc[12], z)
-            acc[13] = max(acc[13], x)
-            acc[14] = max(acc[14], y)
-            acc[15] = max(acc[15], z)
+            if ref[lab, 0] != ref[lab, 0]:
+                ref[lab, 0], ref[lab, 1], ref[lab, 2] = points[i, 0], points[i, 1], points[i, 2]
+            rx, ry, rz = ref[lab, 0], ref[lab, 1], ref[lab, 2]
+            if height > 0 and rows[lab, r, 0] < 0:
+                rows[lab, r, 0] = i  # raster order: the first hit is the leftmost
+            count = sx = sy = sz = sxx = sxy = sxz = syy = syz = szz = 0.0
+            x0 = y0 = z0 = np.inf
+            x1 = y1 = z1 = -np.inf
+            while i < end and labels[i] == lab:  # one run
+                x, y, z = points[i, 0], points[i, 1], points[i, 2]
+                dx, dy, dz = x - rx, y - ry, z - rz
+                count += 1.0
+                sx, sy, sz = sx + dx, sy + dy, sz + dz
+                sxx, sxy, sxz = sxx + dx * dx, sxy + dx * dy, sxz + dx * dz
+                syy, syz, szz = syy + dy * dy, syz + dy * dz, szz + dz * dz
+                x0, y0, z0 = min(x0, x), min(y0, y), min(z0, z)
+                x1, y1, z1 = max(x1, x), max(y1, y), max(z1, z)
+                if height > 0:
+                    c = i - start
+                    if cols[lab, c, 0] < 0:
+                        cols[lab, c, 0] = i
+                    cols[lab, c, 1] = i
+                i += 1
             if height > 0:
-                rows[lab, r, 1] = i
-                c = i - start
-                if cols[lab, c, 0] < 0:
-                    cols[lab, c, 0] = i
-                cols[lab, c, 1] = i
-    if current >= 0:
-        _flush(m, box, current, acc)
+                rows[lab, r, 1] = i - 1
+            m[lab, 0] += count
+            m[lab, 1] += sx
+            m[lab, 2] += sy
+            m[lab, 3] += sz
+            m[lab, 4] += sxx
+            m[lab, 5] += sxy
+            m[lab, 6] += sxz
+            m[lab, 7] += syy
+            m[lab, 8] += syz
+            m[lab, 9] += szz
+            box[lab, 0], box[lab, 1] = min(box[lab, 0], x0), min(box[lab, 1], y0)
+            box[lab, 2], box[lab, 3] = min(box[lab, 2], z0), max(box[lab, 3], x1)
+            box[lab, 4], box[lab, 5] = max(box[lab, 4], y1), max(box[lab, 5], z1)
     rows_cols = np.concatenate((rows.reshape(n_labels, -1), cols.reshape(n_labels, -1)),
                                axis=1)
     return m, ref, box, rows_cols
@@ -190,11 +175,19 @@ def _group_indices(labels: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, 
         starts[i + 1] = starts[i] + int(counts[i])
     fill = starts[:-1].copy()
     order = np.empty(starts[n_labels], dtype=np.int64)
-    for i in range(labels.shape[0]):
+    n = labels.shape[0]
+    i = 0
+    while i < n:  # by runs of equal labels: one block write each, no per-point counter
         lab = labels[i]
+        end = i + 1
+        while end < n and labels[end] == lab:
+            end += 1
         if lab >= 0:
-            order[fill[lab]] = i
-            fill[lab] += 1
+            at = fill[lab]
+            for j in range(end - i):
+                order[at + j] = i + j
+            fill[lab] = at + end - i
+        i = end
     return order, starts
 
 
