@@ -368,16 +368,28 @@ def _absorb(sf: np.ndarray, labels: np.ndarray, planes: np.ndarray, sizes: np.nd
 
 
 @numba.njit(cache=True)
-def _renumber(labels: np.ndarray, sizes: np.ndarray) -> None:
-    """Regions numbered by decreasing size (ties: creation order); the rest -1."""
+def _renumbered(labels: np.ndarray, sizes: np.ndarray, height: int, width: int
+                ) -> np.ndarray:
+    """Labels with regions numbered by decreasing size (ties: creation order), the rest
+    -1; organized clouds (height > 0) lose the one-pixel border of the padded grid in the
+    same pass, giving (height, width)."""
     n_regions = sizes.shape[0]
     rank = np.argsort(-sizes[:n_regions], kind="mergesort")
     new = np.empty(n_regions, dtype=np.int32)
     for k in range(n_regions):
         new[rank[k]] = k
-    for i in range(labels.shape[0]):
-        lab = labels[i]
-        labels[i] = new[lab] if lab >= 0 else FREE
+    if height == 0:
+        out = np.empty(labels.shape[0], dtype=np.int32)
+        height, width, pad = 1, labels.shape[0], 0
+    else:
+        out = np.empty(height * width, dtype=np.int32)
+        pad = 1
+    for v in range(height):
+        row = (v + pad) * (width + 2 * pad) + pad
+        for u in range(width):
+            lab = labels[row + u]
+            out[v * width + u] = new[lab] if lab >= 0 else FREE
+    return out
 
 
 # --------------------------------------------------------------------------- API
@@ -436,11 +448,8 @@ def segment_planes(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS,
         _absorb(flat, labels, planes, sizes, w, graph, params.eight_connected, gap,
                 cos_plane, params.absorb_distance * params.distance_base_m,
                 params.absorb_distance * params.distance_per_m2, params.absorb_px)
-    _renumber(labels, sizes)
-    if cloud.is_organized:
-        labels = np.ascontiguousarray(labels.reshape(surfels.shape[:2])[1:-1, 1:-1])
-    else:
-        labels = labels.reshape(cloud.shape)
+    height, width = cloud.shape if cloud.is_organized else (0, 0)
+    labels = _renumbered(labels, sizes, height, width).reshape(cloud.shape)
     t_grow = clock()
     planes = planes_from_labels(points, labels, scene)
     t_end = clock()
