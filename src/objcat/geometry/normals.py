@@ -19,6 +19,10 @@ estimated normal, ``n^T S n / trace(S)`` with ``S`` their scatter matrix: it equ
 ``lambda_min / (lambda_0 + lambda_1 + lambda_2)`` when ``n`` is the scatter's smallest
 eigenvector (0 on a plane, up to 1/3 for isotropic scatter) and costs no eigen-solve.
 
+The kernel walks each row in runs of pixels with the same stencil width, so that every
+sample of a run sits at a fixed offset in padded x, y, z planes; the per-pixel code is
+branch-free and LLVM vectorises it (see the note on its alias-check limits below).
+
 Unorganized clouds use k-nearest-neighbour PCA via Open3D, oriented towards the origin.
 """
 
@@ -196,7 +200,7 @@ def _padded_planes(points: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray
 
 @numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
 def _organized_surfels(points: np.ndarray, scale_per_m: float, min_px: int, max_px: int,
-                       max_depth_change: float, band: int) -> np.ndarray:
+                       max_depth_change: float, band: int) -> tuple[np.ndarray, np.ndarray]:
     h, w = points.shape[0], points.shape[1]
     pad = max(max_px, band * max(1, max_px // 2))  # the farthest sample offset
     wp = w + 2 * pad

@@ -326,8 +326,9 @@ def _absorb(sf: np.ndarray, labels: np.ndarray, planes: np.ndarray, sizes: np.nd
     around = np.empty_like(nbr)
     tail = 0
     for i in range(n if absorb_steps > 0 else 0):
-        if labels[i] < 0 or (organized and labels[i - 1] >= 0 and labels[i + 1] >= 0
-                             and labels[i - w] >= 0 and labels[i + w] >= 0 and not eight):
+        if labels[i] < 0 or (organized and not eight and labels[i - 1] >= 0
+                             and labels[i + 1] >= 0 and labels[i - w] >= 0
+                             and labels[i + w] >= 0):
             continue  # the bulk: unassigned, or inside a region (no pixel neighbour free)
         for j in range(_neighbours(i, w, eight, graph, nbr)):
             if labels[nbr[j]] < 0 and sf[nbr[j], 2] == sf[nbr[j], 2]:
