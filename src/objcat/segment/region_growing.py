@@ -99,20 +99,25 @@ def _prefetch(typingctx, array, index):
 @numba.njit(cache=True)
 def _seed_order(curvature: np.ndarray, max_curvature: float) -> np.ndarray:
     """Flat indices of points with a normal and curvature <= max, by increasing curvature
-    (counting sort into bins: O(n), stable, so ties keep raster order)."""
+    (counting sort into bins: O(n), stable, so ties keep raster order). Binning is
+    branch-free (it vectorises) and the histogram is kept four times over, one per
+    residue of the index mod 4: neighbours mostly share a bin, and one counter would
+    make every increment wait for the previous one."""
     n = curvature.shape[0]
-    counts = np.zeros(_SEED_BINS + 1, dtype=np.int64)
     bins = np.empty(n, dtype=np.int16)
     scale = _SEED_BINS / max_curvature
     for i in range(n):
         c = curvature[i]
-        b = -1
-        if c <= max_curvature:  # false for NaN: no normal
-            b = min(int(c * scale), _SEED_BINS - 1)
-            counts[b + 1] += 1
-        bins[i] = b
+        seed = c <= max_curvature  # false for NaN: no normal
+        b = min(int(c * scale if seed else 0.0), _SEED_BINS - 1)
+        bins[i] = b if seed else -1
+    partial = np.zeros((4, _SEED_BINS + 1), dtype=np.int64)  # column 0 counts non-seeds
+    for i in range(n):
+        partial[i % 4, bins[i] + 1] += 1
+    counts = np.zeros(_SEED_BINS + 1, dtype=np.int64)
     for b in range(_SEED_BINS):
-        counts[b + 1] += counts[b]
+        counts[b + 1] = (counts[b] + partial[0, b + 1] + partial[1, b + 1]
+                         + partial[2, b + 1] + partial[3, b + 1])
     order = np.empty(counts[_SEED_BINS], dtype=np.int32)
     for i in range(n):
         b = bins[i]
