@@ -7,7 +7,7 @@ import pytest
 from scenes import FACE_X, FACE_Z, FLOOR, box_on_floor
 
 from objcat.errors import InputError
-from objcat.geometry.normals import knn_normals, organized_normals
+from objcat.geometry.normals import knn_normals, organized_normals, organized_surfels_and_curvature
 from objcat.sensors.intrinsics import Intrinsics
 
 CAMERA = Intrinsics(320, 240, 262.5, 262.5, 159.5, 119.5)
@@ -94,3 +94,23 @@ def test_knn_normals_keep_nan_points_nan():
 def test_bad_normal_parameters_are_input_errors(kwargs):
     with pytest.raises(InputError):
         organized_normals(np.zeros((4, 4, 3), np.float32), **kwargs)
+
+
+@pytest.mark.parametrize("band", [0, 2])
+def test_other_sample_bands_also_match_truth(band):
+    # the presets' band 1 runs an unrolled loop; other bands run the general one
+    cloud, truth = box_on_floor(noise=0.0012)
+    normals, _ = organized_normals(cloud.points, band=band)
+    for label in (FLOOR, FACE_X, FACE_Z):
+        n = normals[cloud.labels == label]
+        n = n[np.isfinite(n).all(axis=1)]
+        assert len(n) > 1000
+        assert np.median(angles_deg(n, truth[label])) < 5.0, label
+
+
+def test_compact_curvature_plane_is_the_surfel_channel():
+    cloud, _ = box_on_floor(noise=0.0012)
+    surfels, curvature = organized_surfels_and_curvature(cloud.points)
+    assert curvature.shape == (surfels.shape[0] * surfels.shape[1],)
+    np.testing.assert_array_equal(curvature, surfels[..., 6].ravel())
+    assert np.isnan(surfels[0]).all() and np.isnan(surfels[:, -1]).all()  # invalid border
