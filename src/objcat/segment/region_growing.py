@@ -31,10 +31,17 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from objcat.cloud import Cloud
 from objcat.errors import InputError
-from objcat.geometry.normals import SURFEL_CHANNELS, knn_surfels, organized_surfels
+from objcat.geometry.normals import (
+    SURFEL_CHANNELS,
+    knn_surfels,
+    organized_surfels_and_curvature,
+)
 from objcat.geometry.plane import Plane
 from objcat.geometry.plane_attributes import planes_from_labels
 from objcat.segment.params import KINECT_PARAMS, SegmentationParams
@@ -71,23 +78,46 @@ class Segmentation:
 
 
 # --------------------------------------------------------------------------- kernels
+@intrinsic
+def _prefetch(typingctx, array, index):
+    """Hint the CPU to fetch ``array[index]`` into cache (``llvm.prefetch``: no effect on
+    results, no fault for any address)."""
+    def codegen(context, builder, signature, args):
+        array_type = signature.args[0]
+        view = context.make_array(array_type)(context, builder, args[0])
+        byte_pointer = ir.IntType(8).as_pointer()
+        pointer = builder.bitcast(builder.gep(view.data, [args[1]]), byte_pointer)
+        i32 = ir.IntType(32)
+        function = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [byte_pointer, i32, i32, i32]),
+            "llvm.prefetch.p0")
+        builder.call(function, [pointer, i32(0), i32(3), i32(1)])  # read, keep, data
+        return context.get_dummy_value()
+    return types.void(array, types.intp), codegen
+
+
 @numba.njit(cache=True)
-def _seed_order(surfels: np.ndarray, max_curvature: float) -> np.ndarray:
+def _seed_order(curvature: np.ndarray, max_curvature: float) -> np.ndarray:
     """Flat indices of points with a normal and curvature <= max, by increasing curvature
-    (counting sort into bins: O(n), stable, so ties keep raster order)."""
-    n = surfels.shape[0]
-    counts = np.zeros(_SEED_BINS + 1, dtype=np.int64)
+    (counting sort into bins: O(n), stable, so ties keep raster order). Binning is
+    branch-free (it vectorises) and the histogram is kept four times over, one per
+    residue of the index mod 4: neighbours mostly share a bin, and one counter would
+    make every increment wait for the previous one."""
+    n = curvature.shape[0]
     bins = np.empty(n, dtype=np.int16)
     scale = _SEED_BINS / max_curvature
     for i in range(n):
-        c = surfels[i, 6]
-        b = -1
-        if c <= max_curvature:  # false for NaN: no normal
-            b = min(int(c * scale), _SEED_BINS - 1)
-            counts[b + 1] += 1
-        bins[i] = b
+        c = curvature[i]
+        seed = c <= max_curvature  # false for NaN: no normal
+        b = min(int(c * scale if seed else 0.0), _SEED_BINS - 1)
+        bins[i] = b if seed else -1
+    partial = np.zeros((4, _SEED_BINS + 1), dtype=np.int64)  # column 0 counts non-seeds
+    for i in range(n):
+        partial[i % 4, bins[i] + 1] += 1
+    counts = np.zeros(_SEED_BINS + 1, dtype=np.int64)
     for b in range(_SEED_BINS):
-        counts[b + 1] += counts[b]
+        counts[b + 1] = (counts[b] + partial[0, b + 1] + partial[1, b + 1]
+                         + partial[2, b + 1] + partial[3, b + 1])
     order = np.empty(counts[_SEED_BINS], dtype=np.int32)
     for i in range(n):
         b = bins[i]
@@ -201,8 +231,8 @@ def _connected(sf: np.ndarray, p: int, q: int, organized: bool, gap: float) -> b
 
 
 @numba.njit(cache=True)
-def _grow(sf: np.ndarray, w: int, graph: np.ndarray, eight: bool, gap: float,
-          cos_angle: float, cos_plane: float, dist_base: float, dist_quad: float,
+def _grow(sf: np.ndarray, curvature: np.ndarray, w: int, graph: np.ndarray, eight: bool,
+          gap: float, cos_angle: float, cos_plane: float, dist_base: float, dist_quad: float,
           max_seed_curvature: float, min_size: int
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Region labels (flat int32, in creation order; DROPPED for too-small regions), the
@@ -219,7 +249,7 @@ def _grow(sf: np.ndarray, w: int, graph: np.ndarray, eight: bool, gap: float,
     planes = np.zeros((16, 4))
     sizes = np.zeros(16, dtype=np.int64)
     n_regions = 0
-    for seed in _seed_order(sf, max_seed_curvature):
+    for seed in _seed_order(curvature, max_seed_curvature):
         if labels[seed] != FREE:
             continue
         region = n_regions
@@ -254,6 +284,9 @@ def _grow(sf: np.ndarray, w: int, graph: np.ndarray, eight: bool, gap: float,
                 labels[q] = region
                 queue[tail] = q
                 tail += 1
+                if organized:  # q's neighbours are read one ring later: fetch them now
+                    _prefetch(sf, q * SURFEL_CHANNELS + w * SURFEL_CHANNELS)
+                    _prefetch(sf, q * SURFEL_CHANNELS - w * SURFEL_CHANNELS)
                 dx, dy, dz = x - rx, y - ry, z - rz
                 m0 += 1.0
                 m1 += dx
@@ -298,12 +331,15 @@ def _absorb(sf: np.ndarray, labels: np.ndarray, planes: np.ndarray, sizes: np.nd
     around = np.empty_like(nbr)
     tail = 0
     for i in range(n if absorb_steps > 0 else 0):
-        if labels[i] >= 0:
-            for j in range(_neighbours(i, w, eight, graph, nbr)):
-                if labels[nbr[j]] < 0 and sf[nbr[j], 2] == sf[nbr[j], 2]:
-                    queue[tail] = i
-                    tail += 1
-                    break
+        if labels[i] < 0 or (organized and not eight and labels[i - 1] >= 0
+                             and labels[i + 1] >= 0 and labels[i - w] >= 0
+                             and labels[i + w] >= 0):
+            continue  # the bulk: unassigned, or inside a region (no pixel neighbour free)
+        for j in range(_neighbours(i, w, eight, graph, nbr)):
+            if labels[nbr[j]] < 0 and sf[nbr[j], 2] == sf[nbr[j], 2]:
+                queue[tail] = i
+                tail += 1
+                break
     head = 0
     for _ in range(absorb_steps):
         ring_end = tail
@@ -332,19 +368,34 @@ def _absorb(sf: np.ndarray, labels: np.ndarray, planes: np.ndarray, sizes: np.nd
                 sizes[best] += 1
                 queue[tail] = q
                 tail += 1
+                if organized:  # as in growing: the next ring's reads
+                    _prefetch(sf, q * SURFEL_CHANNELS + w * SURFEL_CHANNELS)
+                    _prefetch(sf, q * SURFEL_CHANNELS - w * SURFEL_CHANNELS)
 
 
 @numba.njit(cache=True)
-def _renumber(labels: np.ndarray, sizes: np.ndarray) -> None:
-    """Regions numbered by decreasing size (ties: creation order); the rest -1."""
+def _renumbered(labels: np.ndarray, sizes: np.ndarray, height: int, width: int
+                ) -> np.ndarray:
+    """Labels with regions numbered by decreasing size (ties: creation order), the rest
+    -1; organized clouds (height > 0) lose the one-pixel border of the padded grid in the
+    same pass, giving (height, width)."""
     n_regions = sizes.shape[0]
     rank = np.argsort(-sizes[:n_regions], kind="mergesort")
     new = np.empty(n_regions, dtype=np.int32)
     for k in range(n_regions):
         new[rank[k]] = k
-    for i in range(labels.shape[0]):
-        lab = labels[i]
-        labels[i] = new[lab] if lab >= 0 else FREE
+    if height == 0:
+        out = np.empty(labels.shape[0], dtype=np.int32)
+        height, width, pad = 1, labels.shape[0], 0
+    else:
+        out = np.empty(height * width, dtype=np.int32)
+        pad = 1
+    for v in range(height):
+        row = (v + pad) * (width + 2 * pad) + pad
+        for u in range(width):
+            lab = labels[row + u]
+            out[v * width + u] = new[lab] if lab >= 0 else FREE
+    return out
 
 
 # --------------------------------------------------------------------------- API
@@ -379,15 +430,16 @@ def segment_planes(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS,
     start = clock()
     points = cloud.points
     if cloud.is_organized:
-        surfels = organized_surfels(points, params.normal_scale_per_m, params.normal_min_px,
-                                    params.normal_max_px, params.max_depth_change,
-                                    params.normal_band)
+        surfels, curvature = organized_surfels_and_curvature(
+            points, params.normal_scale_per_m, params.normal_min_px, params.normal_max_px,
+            params.max_depth_change, params.normal_band)
         w = cloud.shape[1] + 2  # the padded grid
         graph = np.zeros((0, 0), dtype=np.int64)
         gap = params.max_depth_change
         t_normals = clock()
     else:
         surfels = knn_surfels(points, params.knn)
+        curvature = np.ascontiguousarray(surfels[:, 6])
         t_normals = clock()
         w = 0
         graph = _knn_graph(points.astype(np.float64), params.knn)
@@ -395,18 +447,15 @@ def segment_planes(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS,
     flat = surfels.reshape(-1, SURFEL_CHANNELS)
     cos_plane = math.cos(math.radians(params.plane_angle_deg))
     labels, planes, sizes, _ = _grow(
-        flat, w, graph, params.eight_connected, gap, math.cos(math.radians(params.angle_deg)),
-        cos_plane, params.distance_base_m, params.distance_per_m2, params.max_seed_curvature,
-        params.min_region_size)
+        flat, curvature, w, graph, params.eight_connected, gap,
+        math.cos(math.radians(params.angle_deg)), cos_plane, params.distance_base_m,
+        params.distance_per_m2, params.max_seed_curvature, params.min_region_size)
     if params.absorb_px:
         _absorb(flat, labels, planes, sizes, w, graph, params.eight_connected, gap,
                 cos_plane, params.absorb_distance * params.distance_base_m,
                 params.absorb_distance * params.distance_per_m2, params.absorb_px)
-    _renumber(labels, sizes)
-    if cloud.is_organized:
-        labels = np.ascontiguousarray(labels.reshape(surfels.shape[:2])[1:-1, 1:-1])
-    else:
-        labels = labels.reshape(cloud.shape)
+    height, width = cloud.shape if cloud.is_organized else (0, 0)
+    labels = _renumbered(labels, sizes, height, width).reshape(cloud.shape)
     t_grow = clock()
     planes = planes_from_labels(points, labels, scene)
     t_end = clock()
