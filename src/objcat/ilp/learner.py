@@ -25,6 +25,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from objcat.ilp.engine import KnowledgeBase, Table
+from objcat.ilp.probes import (
+    Arena,
+    Probe,
+    Rows,
+    child_counts,
+    first_rows,
+    hit_rows,
+    join_rows,
+    make_probe,
+    probe_spec,
+)
 from objcat.ilp.problem import Mode, Problem, Settings
 from objcat.ilp.terms import Struct, Var
 from objcat.ilp.theory import Rule, Theory
@@ -154,51 +165,41 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
            settings: Settings, on_node: Callable[[int], None] | None = None) -> SearchResult:
     """Best-first branch-and-bound over clauses from ``bottom``, scored on ``examples``.
 
-    A child is scored by an existence test on its parent's binding table (no rows are
-    built); its own table is built only if it is taken from the open list, from the
-    longest cached prefix of its body.
+    All children of a node are scored in one compiled pass over its binding table (an
+    existence test per child, no rows built, see ``objcat.ilp.probes``); a child's own
+    table is built only if it is taken from the open list, from the longest cached
+    prefix of its body.
     """
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
     lits = bottom.literals
+    inputs = [lit.inputs for lit in lits]
     n_ex = len(examples)
+    is_pos = np.ascontiguousarray(is_pos, dtype=np.bool_)
 
-    def counts(ex: np.ndarray) -> tuple[int, int]:
-        hit = np.zeros(n_ex, dtype=bool)
-        hit[ex] = True
-        p = int(np.count_nonzero(hit & is_pos))
-        return p, int(np.count_nonzero(hit)) - p
-
-    root = kb.head_table(bottom.head, examples).project(need[0])
-    tables = _TableCache(kb, root, lits, need)
+    root = Rows.of(kb.head_table(bottom.head, examples).project(need[0]))
+    tables = _TableCache(kb, root, lits, need, is_pos)
     best = SearchResult(None, 1, 0, score(ev, 1, 0, 1), 0)
-    p, n = counts(root.ex)
+    hit = np.zeros(n_ex, dtype=bool)
+    hit[root.m[:, 0]] = True
+    p = int(np.count_nonzero(hit & is_pos))
+    n = int(np.count_nonzero(hit)) - p
     nodes = 1
     if acceptable(settings, p, n) and score(ev, p, n, 1) > best.score:
         best = SearchResult((), p, n, score(ev, p, n, 1), nodes)
-    heap = [(-score(ev, p, n, 1), 1, 0, (), frozenset(root.cols), p, n)]
+    heap = [(-score(ev, p, n, 1), 1, 0, (), frozenset(root.vars), p, n)]
     tie = 1
     while heap and nodes < settings.nodes:
         _, length, _, body, bound, p, n = heapq.heappop(heap)
         if score(ev, p, 0, length + 1) <= best.score or n == 0 or p < settings.minpos:
             continue
-        table, deferred = tables.get(body)
-        scopes = {(): table}     # the table joined with the deferred literals a child reads
         start = body[-1] + 1 if body else 0
-        for k in range(start, len(lits)):
-            if not lits[k].inputs <= bound:
-                continue
-            uses = tuple(d for d in deferred
-                         if lits[d].outputs & (lits[k].inputs | lits[k].outputs))
-            scope = scopes.get(uses)
-            if scope is None:
-                scope = table
-                for d in uses:
-                    scope = kb.join(scope, lits[d].literal)
-                scopes[uses] = scope
-            cp, cn = counts(scope.ex[kb.exists(scope, lits[k].literal)])
+        children = [k for k in range(start, len(lits)) if inputs[k] <= bound]
+        if not children:
+            continue
+        clen = length + 1
+        for k, (cp, cn) in zip(children, tables.child_counts(body, children), strict=True):
             nodes += 1
-            clen = length + 1
             cbody = body + (k,)
             cscore = score(ev, cp, cn, clen)
             if acceptable(settings, cp, cn) and cscore > best.score:
@@ -217,7 +218,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
 
 
 class _TableCache:
-    """Binding tables of recently expanded clauses (bounded in rows).
+    """Binding tables of recently expanded clauses (bounded in rows), and child scoring.
 
     A body literal whose outputs no later body literal uses is applied as an existence
     filter, not a join (its outputs stay unbound: *deferred*); a refinement that uses
@@ -226,23 +227,143 @@ class _TableCache:
     needed where a later literal reads them).
     """
 
-    def __init__(self, kb: KnowledgeBase, root: Table, lits, need, max_rows: int = 2_000_000):
+    def __init__(self, kb: KnowledgeBase, root: Rows, lits, need, is_pos: np.ndarray,
+                 max_rows: int = 2_000_000):
         self.kb, self.lits, self.need, self.max_rows = kb, lits, need, max_rows
-        self.cache: dict[tuple, Table] = {((), ()): root}
+        self.is_pos = is_pos
+        self.cache: dict[tuple, Rows] = {((), ()): root}
         self.rows = len(root)
+        self.arena = Arena()
+        self.probes: dict = {}
+        self.uses = [lit.inputs | lit.outputs for lit in lits]
+        self.outputs = [lit.outputs for lit in lits]
+        self.layouts: dict[tuple, int] = {}
+        self.fixed_specs: dict[tuple[int, int], list[int]] = {}
+        self.flags: dict = {}
+
+    def probe(self, k: int, rows: Rows) -> Probe | None:
+        """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
+        bound = self.uses[k].intersection(rows.index)
+        found = self.probes.get((k, bound))
+        if found is None or not found.valid_for(rows):
+            found = make_probe(self.kb, self.lits[k].literal, rows)
+            if found is not None and (found.fixed or found.done is not None):
+                self.probes[(k, bound)] = found
+        return found
+
+    def spec(self, k: int, rows: Rows) -> list[int] | None:
+        """Literal k's probe over ``rows`` as the kernels read it (None: use the engine).
+
+        Kept per table (its values are fixed, so the answers a built-in computed for them
+        stay valid), and for ground facts per column layout, shared by all tables.
+        """
+        found = rows.specs.get(k, False)
+        if found is False:
+            if rows.layout < 0:
+                rows.layout = self.layouts.setdefault(rows.vars, len(self.layouts))
+            found = self.fixed_specs.get((k, rows.layout), False)
+            if found is False:
+                probe = self.probe(k, rows)
+                found = None if probe is None else probe_spec(rows, probe, self.arena)
+                if probe is not None and probe.fixed:
+                    self.fixed_specs[(k, rows.layout)] = found
+            rows.specs[k] = found
+        return found
+
+    def filter(self, rows: Rows, k: int) -> Rows:
+        """The rows for which literal k has a solution (its free variables not added)."""
+        spec = self.spec(k, rows)
+        if spec is None:
+            return rows.take(self.kb.exists(rows.table(), self.lits[k].literal))
+        return hit_rows(rows, spec, self.arena)
+
+    def join(self, rows: Rows, k: int) -> Rows:
+        """Every row extended by each solution of literal k."""
+        probe = self.probe(k, rows)
+        if probe is None:
+            return Rows.of(self.kb.join(rows.table(), self.lits[k].literal))
+        if not probe.free:
+            return self.filter(rows, k)
+        joined = join_rows(rows, probe)
+        if not probe.distinct:
+            first = first_rows(joined.m)
+            if len(first) < len(joined):
+                joined = Rows(joined.m[first], joined.vars)
+        return joined
+
+    def child_counts(self, body: tuple[int, ...], children: list[int]) -> list:
+        """(P, N) of ``body`` plus each child literal, in the order of ``children``.
+
+        Children that read no deferred literal's outputs are scored on the table of the
+        body without its last literal, counting only rows where that literal holds (it is
+        always an existence filter there: nothing after it reads its outputs), so the
+        node's own table is built only when one of its children is expanded.
+        """
+        flags = self.deferrable(body)
+        deferred = [k for k, f in zip(body, flags, strict=True) if f]
+        if not deferred:
+            scopes = {(): range(len(children))}
+        else:
+            scopes: dict[tuple, list[int]] = {}
+            for i, k in enumerate(children):
+                used = self.uses[k]
+                uses = tuple(d for d in deferred if not self.outputs[d].isdisjoint(used))
+                scopes.setdefault(uses, []).append(i)
+        out = [None] * len(children)
+        for uses, members in scopes.items():
+            scope, given = self._scope(body, flags, uses)
+            specs = [self.spec(children[i], scope) for i in members]
+            if given is not None and None in specs:    # rare: use the node's own table
+                scope, given = self.table(body, flags), None
+                specs = [self.spec(children[i], scope) for i in members]
+            fast = [(i, p) for i, p in zip(members, specs, strict=True) if p is not None]
+            for i, spec in zip(members, specs, strict=True):
+                if spec is None:
+                    hit = self.kb.exists(scope.table(), self.lits[children[i]].literal)
+                    out[i] = self._counts(scope.m[hit, 0])
+            if fast:
+                counts = child_counts(scope, [p for _, p in fast], self.arena, self.is_pos,
+                                      given)
+                for (i, _), c in zip(fast, counts.tolist(), strict=True):
+                    out[i] = c
+        return out
+
+    def _scope(self, body, flags, uses) -> tuple[Rows, list[int] | None]:
+        """The table children reading ``uses`` are scored on, and a row condition."""
+        if not uses and body:
+            prefix = self.table(body[:-1], flags[:-1])
+            given = self.spec(body[-1], prefix)
+            if given is not None:
+                return prefix, given
+        scope = self.table(body, flags)
+        for d in uses:
+            scope = self.join(scope, d)
+        return scope, None
+
+    def _counts(self, ex: np.ndarray) -> tuple[int, int]:
+        hit = np.zeros(len(self.is_pos), dtype=bool)
+        hit[ex] = True
+        p = int(np.count_nonzero(hit & self.is_pos))
+        return p, int(np.count_nonzero(hit)) - p
 
     def deferrable(self, body: tuple[int, ...]) -> tuple[bool, ...]:
-        used = [frozenset()] * len(body)
-        acc: frozenset = frozenset()
-        for j in range(len(body) - 1, -1, -1):
-            used[j] = acc
-            lit = self.lits[body[j]]
-            acc = acc | lit.inputs | lit.outputs
-        return tuple(bool(self.lits[k].outputs) and not (self.lits[k].outputs & used[j])
-                     for j, k in enumerate(body))
+        """Per body literal: are its outputs unused by the literals after it?"""
+        found = self.flags.get(body)
+        if found is None:
+            if not body:
+                return ()
+            k = body[-1]
+            used = self.uses[k]
+            found = tuple(f and self.outputs[j].isdisjoint(used) for j, f in
+                          zip(body[:-1], self.deferrable(body[:-1]), strict=True))
+            found = self.flags[body] = found + (bool(self.outputs[k]),)
+        return found
 
-    def get(self, body: tuple[int, ...]) -> tuple[Table, list[int]]:
-        flags = self.deferrable(body)
+    def table(self, body: tuple[int, ...], flags: tuple[bool, ...]) -> Rows:
+        """The binding table of ``body`` with these literals deferred (from the cache)."""
+        found = self.cache.get((body, flags))
+        if found is not None:
+            return found
         cut = len(body)
         while (body[:cut], flags[:cut]) not in self.cache:
             cut -= 1
@@ -250,16 +371,16 @@ class _TableCache:
         keep = frozenset().union(*(self.lits[k].inputs for k, f in
                                    zip(body[:cut], flags[:cut], strict=True) if f))
         for j in range(cut, len(body)):
-            k, lit = body[j], self.lits[body[j]].literal
+            k = body[j]
             if flags[j]:      # its inputs must survive projection until it is joined
-                table = table.take(np.flatnonzero(self.kb.exists(table, lit)))
+                table = self.filter(table, k)
                 keep = keep | self.lits[k].inputs
             else:
-                table = self.kb.join(table, lit).project(self.need[k + 1] | keep)
+                table = self.join(table, k).project(self.need[k + 1] | keep)
             self._put((body[:j + 1], flags[:j + 1]), table)
-        return table, [k for k, f in zip(body, flags, strict=True) if f]
+        return table
 
-    def _put(self, key: tuple, table: Table) -> None:
+    def _put(self, key: tuple, table: Rows) -> None:
         while self.rows + len(table) > self.max_rows and len(self.cache) > 1:
             oldest = next(k for k in self.cache if k[0])
             self.rows -= len(self.cache.pop(oldest))
