@@ -13,6 +13,10 @@ import os as _os  # noqa: E402
 # installed by scripts/setup.sh) is as good for our kernels, and the fallback order stays.
 _os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
 
+from objcat.threads import limit_numba  # noqa: E402
+
+limit_numba()  # one thread per Dask worker process, as OMP_NUM_THREADS says (objcat.threads)
+
 from objcat.cloud import Cloud  # noqa: E402
 from objcat.errors import InputError, ObjcatError  # noqa: E402
 

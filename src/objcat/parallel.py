@@ -31,6 +31,19 @@ R = TypeVar("R")
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 
+#: Dask settings of the local clusters that ``--workers N`` starts (measured in
+#: docs/dask.md, "Where the time went"). The nanny's default MALLOC_TRIM_THRESHOLD_=65536
+#: also turns off glibc's growing mmap threshold, so every array above 128 KiB (a view's
+#: rays, depth maps, the 64^3 voxel grid) is a fresh mmap whose pages fault in again:
+#: 40x the page faults and about 15% more CPU per model than in this process. The
+#: statistical profiler (every 10 ms) and the event-loop health tick (every 20 ms) wake
+#: each worker's event loop, which competes with the task for the GIL and a core.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+}
+
 
 def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``--workers`` / ``--scheduler`` options every heavy command shares."""
@@ -78,6 +91,7 @@ class Executor(AbstractContextManager):
         self._depth += 1
         if self._depth > 1 or not self.distributed:
             return self
+        import dask
         from distributed import Client, LocalCluster
 
         try:
@@ -85,11 +99,13 @@ class Executor(AbstractContextManager):
                 self._client = Client(self.scheduler, timeout="20s")
             else:
                 # no dashboard; the scheduler's HTTP endpoint on a free port, so that
-                # clusters of other users (default port 8787) are no obstacle
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=None,
-                                             scheduler_kwargs={"dashboard_address": ":0"})
-                self._client = Client(self._cluster)
+                # clusters of other users (default port 8787) are no obstacle. The nannies
+                # read the settings once, so restarted workers get them too.
+                with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                    self._cluster = LocalCluster(
+                        n_workers=self.workers, threads_per_worker=1, processes=True,
+                        dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"})
+                    self._client = Client(self._cluster)
         except OSError as exc:
             self._depth -= 1
             if self._cluster is not None:
