@@ -6,13 +6,16 @@ per model). Serial and two-worker builds alternate --repeats times; each writes 
 database, and every two-worker file must be byte-identical to the serial one.
 
 The machine may be shared, so each run also reports the 1-minute load average before
-and after it and the CPU cores the build actually got (CPU seconds of this process, or
-of the workers, over wall seconds). Cluster start-up (worker processes, and each worker's
-imports and Numba cache loading, which the serial run pays in its warm-up too) is timed
-apart: ``speedup`` leaves it out, ``speedup_with_startup`` counts it. ``cpu_efficiency``
-(the serial build's CPU seconds over the workers' CPU seconds for the same models) says
-how much of the workers' CPU time was the job's own work; with both cores free the
-speed-up is at most ``workers * cpu_efficiency``.
+and after it and the CPU cores the build actually got (CPU seconds over wall seconds).
+A two-worker build's CPU seconds are those of the worker processes plus those of this
+process, which runs the client, the SQLite writes and the local cluster's scheduler and
+nannies (``worker_cpu_seconds`` and ``client_cpu_seconds`` apart). Cluster start-up
+(worker processes, and each worker's imports and Numba cache loading, which the serial
+run pays in its warm-up too) is timed apart: ``speedup`` leaves it out,
+``speedup_with_startup`` counts it. ``cpu_efficiency`` (the serial build's CPU seconds
+over the two-worker build's, same models) says how much of the CPU time spent was the
+job's own work; with both cores free the speed-up is at most ``workers * cpu_efficiency``
+(less if the serial build used more than one core).
 
 Sizes: --per-class 6 is 72 models, 1728 views, about 30 CPU seconds per build.
 
@@ -43,8 +46,11 @@ def load() -> float:
     return round(os.getloadavg()[0], 2)
 
 
-def worker_cpu(executor: Executor) -> float:
-    return sum(executor.client.run(time.process_time).values())
+def cpu_seconds(executor: Executor) -> tuple[float, float]:
+    """CPU seconds so far of this process and of the workers (0 when in-process)."""
+    workers = (sum(executor.client.run(time.process_time).values())
+               if executor.client is not None else 0.0)
+    return time.process_time(), workers
 
 
 def warm_up(entry, table) -> None:
@@ -54,15 +60,18 @@ def warm_up(entry, table) -> None:
 
 def timed_build(path: Path, entries, table, executor: Executor) -> dict:
     """One build; wall seconds, views and cores used (CPU seconds / wall seconds)."""
-    distributed = executor.client is not None
     load_before = load()
-    cpu = worker_cpu(executor) if distributed else time.process_time()
+    client_cpu, worker_cpu = cpu_seconds(executor)
     start = time.perf_counter()
     views = sum(len(m.views) for m in build(path, entries, table, BuildConfig(), executor))
     seconds = time.perf_counter() - start
-    cpu = (worker_cpu(executor) if distributed else time.process_time()) - cpu
+    client_end, worker_end = cpu_seconds(executor)
+    client_cpu, worker_cpu = client_end - client_cpu, worker_end - worker_cpu
+    cpu = client_cpu + worker_cpu
+    split = ({"worker_cpu_seconds": round(worker_cpu, 2),
+              "client_cpu_seconds": round(client_cpu, 2)} if executor.client else {})
     return {"seconds": round(seconds, 2), "views": views, "cpu_seconds": round(cpu, 2),
-            "views_per_second": round(views / seconds, 2),
+            **split, "views_per_second": round(views / seconds, 2),
             "cores_used": round(cpu / seconds, 2),
             "load_before": load_before, "load_after": load()}
 
@@ -114,8 +123,8 @@ def main() -> None:
                       "startup_seconds": round(startup, 2),
                       "speedup": round(serial / dask, 2),
                       "speedup_with_startup": round(serial / (dask + startup), 2),
-                      # CPU seconds of the serial build over those of the workers: the
-                      # share of the workers' CPU time that was the job's work
+                      # CPU seconds of the serial build over those of the two-worker
+                      # build (workers and this process): the share that was the job's work
                       "cpu_efficiency": round(statistics.median(serial_cpu)
                                               / statistics.median(dask_cpu), 2),
                       "load_average_1_5_15": [round(x, 2) for x in os.getloadavg()]}),
