@@ -36,12 +36,16 @@ SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 #: also turns off glibc's growing mmap threshold, so every array above 128 KiB (a view's
 #: rays, depth maps, the 64^3 voxel grid) is a fresh mmap whose pages fault in again:
 #: 40x the page faults and about 15% more CPU per model than in this process. The
-#: statistical profiler (every 10 ms) and the event-loop health tick (every 20 ms) wake
-#: each worker's event loop, which competes with the task for the GIL and a core.
+#: statistical profiler (every 10 ms), the event-loop health tick (20 ms), the memory
+#: monitors (100 ms, in the workers and in their nannies here) and the system monitor
+#: that feeds the dashboard (500 ms) wake the event loops, which then compete with the
+#: tasks for the two cores: 3.5% of a core while idle, 1.4% with these settings.
 LOCAL_CLUSTER_CONFIG = {
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
 }
 
 
