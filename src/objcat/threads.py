@@ -26,9 +26,15 @@ def process_threads() -> int:
     return max(threads, 0)
 
 
+#: The width as this process started, read once when objcat is imported (as BLAS and Numba
+#: read theirs when they load): a local cluster's nannies put ``OMP_NUM_THREADS=1`` into
+#: this process's environment for the workers they spawn, which must not narrow the pools
+#: of the process that started them.
+THREADS = process_threads()
+
+
 def limit_numba() -> None:
     """Give Numba's pool the width ``OMP_NUM_THREADS`` asks for; must run before Numba is
     imported (Numba reads ``NUMBA_NUM_THREADS`` once, and ignores the OpenMP variable)."""
-    threads = process_threads()
-    if threads:
-        os.environ.setdefault("NUMBA_NUM_THREADS", str(min(threads, os.cpu_count() or 1)))
+    if THREADS:
+        os.environ.setdefault("NUMBA_NUM_THREADS", str(min(THREADS, os.cpu_count() or 1)))

@@ -28,7 +28,7 @@ from objcat.errors import InputError
 from objcat.geometry.mesh import Mesh
 from objcat.sensors.intrinsics import Intrinsics
 from objcat.sensors.noise import NoiseModel, Surface
-from objcat.threads import process_threads
+from objcat.threads import THREADS
 
 #: relative shortening of a shadow ray so that it does not hit its own surface point
 _SHADOW_EPS = 1e-4
@@ -121,7 +121,7 @@ def _check_pose(pose: np.ndarray) -> np.ndarray:
 def _build_scene(meshes: Sequence[Mesh], pose: np.ndarray) -> o3d.t.geometry.RaycastingScene:
     """A ray-casting scene of the meshes moved into the sensor frame; geometry id = index."""
     world_to_sensor = np.linalg.inv(pose)
-    scene = o3d.t.geometry.RaycastingScene(nthreads=process_threads())
+    scene = o3d.t.geometry.RaycastingScene(nthreads=THREADS)
     for index, mesh in enumerate(meshes):
         if len(mesh.faces) == 0:
             raise InputError(f"mesh {index}", "has no faces")
@@ -139,7 +139,7 @@ def _shadow(scene, points: np.ndarray, hit: np.ndarray, emitter: tuple) -> np.nd
     rays[:, :3] = origin
     rays[:, 3:] = points[hit] - origin
     occluded = scene.test_occlusions(o3d.core.Tensor(rays), tnear=0.0, tfar=1.0 - _SHADOW_EPS,
-                                     nthreads=process_threads()).numpy()
+                                     nthreads=THREADS).numpy()
     shadow = np.zeros(hit.shape, dtype=bool)
     shadow[hit] = occluded
     return shadow
@@ -150,7 +150,7 @@ def _first_hits(scene, meshes: list[Mesh], ids: list[int], dirs: np.ndarray,
     """Cast every pixel's ray: depth (NaN where none), object id and part id (-1 where
     none), the hit face's normal turned towards the sensor (NaN where none) and the |cos|
     of the incidence angle (NaN where none)."""
-    cast = scene.cast_rays(o3d.core.Tensor(rays), nthreads=process_threads())
+    cast = scene.cast_rays(o3d.core.Tensor(rays), nthreads=THREADS)
     t_hit = cast["t_hit"].numpy().astype(np.float64)
     hit = np.isfinite(t_hit)
     geometry = np.where(hit, cast["geometry_ids"].numpy().astype(np.int64), 0)
