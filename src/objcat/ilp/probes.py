@@ -1,0 +1,463 @@
+"""Compiled literal tests for the search: one numba pass scores all children of a node.
+
+The search asks two things of a literal over a binding table, millions of times: which
+examples have a row for which the literal has a solution (a child's coverage), and the
+rows extended by its solutions (the table of a clause taken from the open list). Both
+only need the literal's relation restricted to its constants and keyed by the values of
+its bound variables, so a *probe* holds exactly that: the keys (up to three symbol ids
+packed into one int64) sorted once, and the free variables' values in the same order.
+Probes of ground-fact predicates depend only on the literal's pattern (constants, which
+argument positions share a variable, which are bound) and are cached by the knowledge
+base across searches; probes of built-ins and background rules are rebuilt when their
+answer store grows. Tables here are ``Rows``: one int64 matrix whose column 0 is the
+example index (rows grouped by example, in example order) and one column per variable.
+Literals a probe cannot express (negation, arithmetic tests, more than three bound
+variables, symbol ids above 2**21) fall back to the general engine (same answers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from objcat.ilp.engine import BUILTINS, TESTS, KnowledgeBase, Table, _is_neg, _unique_rows
+from objcat.ilp.terms import Struct, Var
+
+KEY_BITS = 21          # symbol ids below 2**21 pack three to an int64 key
+MAX_KEY_VARS = 3
+
+
+@dataclass
+class Rows:
+    """Bindings: ``m[r, 0]`` is row r's example, ``m[r, 1 + j]`` the value of ``vars[j]``."""
+
+    m: np.ndarray
+    vars: tuple[Var, ...]
+    index: dict = field(init=False, repr=False, compare=False)
+    specs: dict = field(init=False, repr=False, compare=False)   # the search's, per literal
+    layout: int = field(init=False, repr=False, compare=False)  # the search's id of vars
+
+    def __post_init__(self):
+        self.index = {v: 1 + j for j, v in enumerate(self.vars)}
+        self.specs = {}
+        self.layout = -1
+
+    def __len__(self) -> int:
+        return len(self.m)
+
+    @classmethod
+    def of(cls, table: Table) -> Rows:
+        names = tuple(table.cols)
+        m = np.empty((len(table), 1 + len(names)), dtype=np.int64)
+        m[:, 0] = table.ex
+        for j, var in enumerate(names):
+            m[:, 1 + j] = table.cols[var]
+        return cls(m, names)
+
+    def table(self) -> Table:
+        return Table(self.m[:, 0], {v: self.m[:, 1 + j] for j, v in enumerate(self.vars)})
+
+    def column(self, var: Var) -> int:
+        return self.index[var]
+
+    def take(self, mask: np.ndarray) -> Rows:
+        return Rows(self.m[mask], self.vars)
+
+    def project(self, keep: frozenset) -> Rows:
+        """Only the variables in ``keep``, duplicate rows dropped (first kept, order kept)."""
+        names = tuple(v for v in self.vars if v in keep)
+        if names == self.vars:
+            return self
+        m = self.m[:, [0] + [self.column(v) for v in names]]
+        if len(m) > 1:
+            first = first_rows(m)
+            if len(first) < len(m):
+                m = m[first]
+        return Rows(np.ascontiguousarray(m), names)
+
+
+def first_rows(m: np.ndarray) -> np.ndarray:
+    """Sorted indices of the first occurrence of each distinct row of ``m``.
+
+    Rows come grouped by example (column 0), so duplicates are looked for within each
+    group, on the other columns packed into one int64 (as many bits per column as its
+    largest value needs). A duplicate left in a group that is not contiguous would only
+    cost time, never change an answer.
+    """
+    if m.shape[1] < 2 or not len(m):
+        return _unique_rows(m) if len(m) else np.zeros(0, dtype=np.int64)
+    first = _first_in_groups(m)
+    return _unique_rows(m) if len(first) and first[0] < 0 else first
+
+
+def _pack(values: np.ndarray) -> np.ndarray:
+    """One int64 per row of up to three ids below 2**21 (first column most significant)."""
+    key = np.zeros(len(values), dtype=np.int64)
+    for j in range(values.shape[1]):
+        key = (key << KEY_BITS) | values[:, j]
+    return key
+
+
+@dataclass
+class Probe:
+    """A literal's relation keyed by its bound variables (``bound``, in key order)."""
+
+    bound: tuple[Var, ...]
+    free: tuple[Var, ...]
+    keys: np.ndarray       # sorted
+    outs: np.ndarray       # (len(keys), len(free)): the free variables' values
+    fixed: bool            # ground facts: the same answers for every table
+    distinct: bool = True  # no two solutions agree on bound and free variables
+    done: np.ndarray | None = None   # (not fixed, one bound variable) its values answered
+
+    def valid_for(self, rows: Rows) -> bool:
+        """Does the probe hold every answer for the input values in ``rows``?"""
+        return self.fixed or self.done is not None and \
+            _covers(self.done, rows.m[:, rows.index[self.bound[0]]])
+
+
+_EMPTY = np.zeros(0, dtype=np.int64)
+
+
+def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
+    """The probe of ``literal`` for tables binding ``rows.vars`` (None: use the engine)."""
+    if _is_neg(literal) or not isinstance(literal, Struct | str):
+        return None
+    key = (literal, 0) if isinstance(literal, str) else (literal.functor, len(literal.args))
+    if key in TESTS:
+        return None
+    args = literal.args if isinstance(literal, Struct) else ()
+    pattern, bound, free, unknown = [], [], [], False
+    for arg in args:
+        if isinstance(arg, Var):
+            group = bound if arg in rows.index else free
+            if arg not in group:
+                group.append(arg)
+            pattern.append(("b" if group is bound else "f", group.index(arg)))
+        else:
+            if not _ground_atomic(arg):
+                return None
+            sid = kb.symbols.lookup(arg)
+            unknown |= sid is None and key not in BUILTINS    # a constant no fact has
+            pattern.append(("c", sid))
+    if len(bound) > MAX_KEY_VARS or len(kb.symbols) >= 2 ** KEY_BITS:
+        return None
+    if unknown or not kb.defined(key):
+        return Probe(tuple(bound), tuple(free), _EMPTY, np.zeros((0, len(free)), np.int64),
+                     True)
+    facts_only = key not in BUILTINS and key not in kb.rules
+    cache_key = (key, tuple(pattern))
+    if facts_only:
+        found = kb._probes.get(cache_key)
+        if found is None:
+            rel = kb.relation(key, (), np.zeros((0, 0), np.int64))
+            found = kb._probes[cache_key] = (rel, *_probe_arrays(rel, pattern, len(free)))
+        return Probe(tuple(bound), tuple(free), found[1], found[2], True)
+    found = kb._probes.get(cache_key)
+    column = rows.m[:, rows.index[bound[0]]] if len(bound) == 1 else None
+    if found is not None and column is not None and _covers(found[4], column):
+        return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3],
+                     found[4])
+    inpos, invals = [], []
+    for pos, (kind, ref) in enumerate(pattern):
+        if kind == "b":
+            inpos.append(pos)
+            invals.append(rows.m[:, rows.index[bound[ref]]])
+        elif kind == "c":
+            inpos.append(pos)
+            invals.append(np.full(len(rows), kb.symbols.intern(args[pos]), dtype=np.int64))
+    left = np.stack(invals, axis=1) if invals else np.zeros((len(rows), 0), np.int64)
+    rel = kb.relation(key, tuple(inpos), left)
+    if len(kb.symbols) >= 2 ** KEY_BITS:      # the built-in interned new lists
+        return None
+    pattern = [("c", kb.symbols.intern(args[p])) if k == "c" and r is None else (k, r)
+               for p, (k, r) in enumerate(pattern)]
+    done = found[4] if found is not None else np.zeros(0, dtype=bool)
+    if found is None or found[0] is not rel:
+        keys, outs = _probe_arrays(rel, pattern, len(free))
+        found = (rel, keys, outs, _all_distinct(keys, outs), done)
+    if column is not None and len(column):     # the answers for these inputs are all in
+        # a new array: probes handed out before keep their own (older keys, fewer inputs)
+        done = np.concatenate([done, np.zeros(max(int(column.max()) + 1 - len(done), 0),
+                                              dtype=bool)])
+        done[column] = True
+    kb._probes[cache_key] = found = found[:4] + (done,)
+    return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3],
+                 done if column is not None else None)
+
+
+def _all_distinct(keys: np.ndarray, outs: np.ndarray) -> bool:
+    """No repeated (key, free values) pair: joins through this probe make no duplicates."""
+    if len(keys) < 2:
+        return True
+    both = np.column_stack([keys, outs]) if outs.shape[1] else keys[:, None]
+    return len(np.unique(both, axis=0)) == len(keys)
+
+
+@njit(cache=True)
+def _covers(done, column):
+    """Were the answers for every value in ``column`` computed already?"""
+    for v in column:
+        if v >= len(done) or not done[v]:
+            return False
+    return True
+
+
+def _ground_atomic(arg) -> bool:
+    return not isinstance(arg, Struct) or all(_ground_atomic(a) and not isinstance(a, Var)
+                                              for a in arg.args)
+
+
+def _probe_arrays(rel: np.ndarray, pattern, n_free: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted keys of the bound variables and the free values, for rows matching pattern."""
+    keep = np.ones(len(rel), dtype=bool)
+    first: dict = {}
+    for pos, (kind, ref) in enumerate(pattern):
+        if kind == "c":
+            keep &= rel[:, pos] == ref
+        elif (kind, ref) in first:
+            keep &= rel[:, pos] == rel[:, first[(kind, ref)]]
+        else:
+            first[(kind, ref)] = pos
+    sel = rel[keep]
+    n_bound = sum(1 for kind, _ in first if kind == "b")
+    bound_pos = [first[("b", j)] for j in range(n_bound)]
+    keys = _pack(sel[:, bound_pos])
+    order = np.argsort(keys, kind="stable")
+    outs = sel[order][:, [first[("f", j)] for j in range(n_free)]]
+    return keys[order], np.ascontiguousarray(outs)
+
+
+class Arena:
+    """The probes a search uses, in one array the kernels index by offset (``_layout``)."""
+
+    def __init__(self):
+        self.data = np.zeros(1 << 16, dtype=np.int64)
+        self.size = 0
+        self.slots: dict[int, tuple[np.ndarray, int, int, int]] = {}
+
+    def slot(self, probe: Probe) -> tuple[int, int, int]:
+        """(start, stop, layout) of the probe's region (see ``_holds``)."""
+        keys = probe.keys
+        found = self.slots.get(id(keys))
+        if found is not None and found[0] is keys:
+            return found[1:]
+        layout, region = _layout(keys, len(probe.bound))
+        if self.size + len(region) > len(self.data):
+            grown = np.zeros(max(2 * len(self.data), self.size + len(region)), dtype=np.int64)
+            grown[:self.size] = self.data[:self.size]
+            self.data = grown
+        at = self.size
+        self.data[at:at + len(region)] = region
+        self.size += len(region)
+        self.slots[id(keys)] = (keys, at, at + len(region), layout)
+        return at, at + len(region), layout
+
+
+SORTED, DENSE, GROUPED = 0, 1, 2
+
+
+def _layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
+    """How a probe's keys are stored for the kernels.
+
+    DENSE (one variable): a 0/1 flag per id up to the largest key. GROUPED (two
+    variables): ``[n, ptr_0..ptr_n-1, second ids...]``, the second variable's ids of
+    first-variable id v at ``ptr[v]:ptr[v+1]`` (a plane has few partners, so a short
+    scan). SORTED: the keys themselves, bisected. The first two are used when they are
+    not much larger than the keys.
+    """
+    if not len(keys) or n_bound not in (1, 2):
+        return SORTED, keys
+    first = keys >> KEY_BITS if n_bound == 2 else keys
+    top = int(first[-1])
+    if top >= max(4096, 16 * len(keys)):
+        return SORTED, keys
+    if n_bound == 1:
+        region = np.zeros(top + 1, dtype=np.int64)
+        region[keys] = 1
+        return DENSE, region
+    ptr = np.searchsorted(first, np.arange(top + 2))
+    return GROUPED, np.concatenate([[len(ptr)], ptr, keys & (2 ** KEY_BITS - 1)])
+
+
+def probe_spec(rows: Rows, probe: Probe, arena: Arena) -> list[int]:
+    """A probe as the kernels read it: start, stop, layout, n, then the n key columns."""
+    start, stop, layout = arena.slot(probe)
+    cols = [rows.index[v] for v in probe.bound]
+    return [start, stop, layout, len(cols), *cols] + [0] * (MAX_KEY_VARS - len(cols))
+
+
+def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.ndarray,
+                 given: list[int] | None = None) -> np.ndarray:
+    """(positives, negatives) covered by each probe (``probe_spec``) added to ``rows``.
+
+    ``given``: only rows for which this probe holds count (the node's own last literal,
+    so the node's table need not be built to score its children).
+    """
+    pre = given if given is not None else [-1] * (4 + MAX_KEY_VARS)
+    return _count_hits(rows.m, is_pos, np.array(specs, dtype=np.int64), arena.data,
+                       np.array(pre, dtype=np.int64))
+
+
+def hit_rows(rows: Rows, spec: list[int], arena: Arena) -> Rows:
+    """The rows for which a probe (``probe_spec``) holds, in order."""
+    return Rows(_filter(rows.m, np.array(spec, dtype=np.int64), arena.data), rows.vars)
+
+
+def join_rows(rows: Rows, probe: Probe) -> Rows:
+    """Every row extended by each solution's free variables (row order kept)."""
+    cols = np.array([rows.index[v] for v in probe.bound], dtype=np.int64)
+    return Rows(_join(rows.m, cols, probe.keys, probe.outs), rows.vars + probe.free)
+
+
+@njit(cache=True, inline="always")
+def _row_key(m, r, cols, n):
+    key = 0
+    for j in range(n):
+        key = (key << KEY_BITS) | m[r, cols[j]]
+    return key
+
+
+@njit(cache=True, inline="always")
+def _lower(data, lo, hi, key):
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if data[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, inline="always")
+def _holds(m, r, s, data):
+    """Does the probe with spec s (see probe_spec) have a solution for row r?"""
+    lo, hi = s[0], s[1]
+    if lo == hi:
+        return False
+    if s[2] == 1:
+        v = m[r, s[4]]
+        return v < hi - lo and data[lo + v] != 0
+    if s[2] == 2:
+        v = m[r, s[4]]
+        n = data[lo]
+        if v >= n - 1:
+            return False
+        w = m[r, s[5]]
+        base = lo + 1 + n
+        for at in range(base + data[lo + 1 + v], base + data[lo + 2 + v]):
+            if data[at] == w:
+                return True
+        return False
+    key = _row_key(m, r, s[4:], s[3])
+    at = _lower(data, lo, hi, key)
+    return at < hi and data[at] == key
+
+
+@njit(cache=True)
+def _count_hits(m, is_pos, spec, data, pre):
+    """Per probe: how many distinct positive and negative examples have a row it holds for."""
+    out = np.zeros((spec.shape[0], 2), dtype=np.int64)
+    rows = np.arange(m.shape[0])
+    if pre[0] >= 0:
+        total = 0
+        for r in range(m.shape[0]):
+            if _holds(m, r, pre, data):
+                rows[total] = r
+                total += 1
+        rows = rows[:total]
+    seen = np.full(len(is_pos), -1, dtype=np.int64)
+    for i in range(spec.shape[0]):
+        s = spec[i]
+        for r in rows:
+            e = m[r, 0]
+            if seen[e] != i and _holds(m, r, s, data):
+                seen[e] = i
+                if is_pos[e]:
+                    out[i, 0] += 1
+                else:
+                    out[i, 1] += 1
+    return out
+
+
+@njit(cache=True)
+def _filter(m, spec, data):
+    """The rows of m for which the probe holds, in order."""
+    keep = np.zeros(m.shape[0], dtype=np.int64)
+    total = 0
+    for r in range(m.shape[0]):
+        if _holds(m, r, spec, data):
+            keep[total] = r
+            total += 1
+    out = np.empty((total, m.shape[1]), dtype=np.int64)
+    for t in range(total):
+        for j in range(m.shape[1]):
+            out[t, j] = m[keep[t], j]
+    return out
+
+
+@njit(cache=True)
+def _first_in_groups(m):
+    """``first_rows`` when the non-example columns pack into 63 bits, else ``[-1]``."""
+    n = m.shape[0]
+    bits = np.zeros(m.shape[1] - 1, dtype=np.int64)
+    for j in range(len(bits)):
+        top = 1
+        for r in range(n):
+            top = max(top, m[r, 1 + j])
+        while top >> bits[j]:
+            bits[j] += 1
+    if bits.sum() > 63:
+        return np.full(1, -1, dtype=np.int64)
+    keys = np.zeros(n, dtype=np.int64)
+    for j in range(len(bits)):
+        for r in range(n):
+            keys[r] = (keys[r] << bits[j]) | m[r, 1 + j]
+    keep = np.zeros(n, dtype=np.bool_)
+    start = 0
+    while start < n:
+        end = start + 1
+        while end < n and m[end, 0] == m[start, 0]:
+            end += 1
+        if end - start <= 16:
+            for r in range(start, end):
+                first = True
+                for q in range(start, r):
+                    if keys[q] == keys[r]:
+                        first = False
+                        break
+                keep[r] = first
+        else:
+            order = np.argsort(keys[start:end], kind="mergesort")
+            keep[start + order[0]] = True
+            for t in range(1, end - start):
+                if keys[start + order[t]] != keys[start + order[t - 1]]:
+                    keep[start + order[t]] = True
+        start = end
+    return np.flatnonzero(keep)
+
+
+@njit(cache=True)
+def _join(m, cols, keys, outs):
+    n = len(cols)
+    lo = np.empty(m.shape[0], dtype=np.int64)
+    hi = np.empty(m.shape[0], dtype=np.int64)
+    total = 0
+    for r in range(m.shape[0]):
+        key = _row_key(m, r, cols, n)
+        lo[r] = _lower(keys, 0, len(keys), key)
+        hi[r] = _lower(keys, lo[r], len(keys), key + 1)
+        total += hi[r] - lo[r]
+    width = m.shape[1]
+    out = np.empty((total, width + outs.shape[1]), dtype=np.int64)
+    at = 0
+    for r in range(m.shape[0]):
+        for s in range(lo[r], hi[r]):
+            for j in range(width):
+                out[at, j] = m[r, j]
+            for j in range(outs.shape[1]):
+                out[at, width + j] = outs[s, j]
+            at += 1
+    return out
