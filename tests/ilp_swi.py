@@ -15,7 +15,7 @@ BUILTINS_PL = r"""
 subset([], []).
 subset([X|R], [X|S]) :- subset(R, S).
 subset(R, [_|S]) :- subset(R, S).
-intersect(A, B) :- member(X, A), memberchk(X, B), !.
+intersect(A, B) :- A \== B, member(X, A), memberchk(X, B), !.
 n_of_parts(S, N) :- is_list(S), length(S, N).
 """
 

@@ -331,8 +331,9 @@ class KnowledgeBase:
                                  f"(limit {MAX_SUBSET_SIZE})")
             return [(sym.intern_list(items[list(c)]), values[0])
                     for c in _sublists(len(items))]
+        # intersect: two different sets sharing a plane (a set does not intersect itself)
         a, b = sym.items(values[0]), sym.items(values[1])
-        if a is None or b is None or not np.intersect1d(a, b).size:
+        if values[0] == values[1] or a is None or b is None or not np.intersect1d(a, b).size:
             return []
         return [(values[0], values[1])]
 
