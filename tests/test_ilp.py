@@ -206,7 +206,8 @@ n_of_parts(PlaneSet, N) :-
 subset([], []).
 subset([Plane|Sub], [Plane|PlaneSet]) :- subset(Sub, PlaneSet).
 subset(Sub, [_|PlaneSet]) :- subset(Sub, PlaneSet).
-intersect(PlaneSet1, PlaneSet2) :- PlaneSet1 \\== PlaneSet2, member(Plane, PlaneSet1), memberchk(Plane, PlaneSet2), !.
+intersect(PlaneSet1, PlaneSet2) :-
+    PlaneSet1 \\== PlaneSet2, member(Plane, PlaneSet1), memberchk(Plane, PlaneSet2), !.
 :- dynamic ratio_xy/2.
 angle(pl00_1,pl00_2,'90+-15'). angle(pl00_2,pl00_1,'90+-15').
 angle(pl01_1,pl01_2,'90+-15'). angle(pl01_2,pl01_1,'90+-15').

@@ -180,3 +180,28 @@ def test_step_as_background_for_staircase(tmp_path):
     assert _swi_theory_cover(data, sub_rules, "step", examples, tmp_path) == set(
         np.flatnonzero(step.decision(problem.background,
                                      [Struct("step", (s,)) for s in examples]) > 0).tolist())
+
+
+def test_papers_two_step_staircase_rule_needs_two_different_steps(tmp_path):
+    """``staircase(B) :- subset(C,B), step(C), subset(D,B), step(D), intersect(C,D)``
+    (paper, section 4) with a learned ``step``: as intersect/2 needs two different sets,
+    a single step (C = D) no longer makes a staircase. Every staircase is covered, no step
+    object, and SWI-Prolog proves exactly the same examples."""
+    data = synthetic.generate(60, seed=5, clutter=1)
+    step = induce(synthetic.problem(data, "step", clauselength=5))
+    problem = synthetic.problem(data, "staircase")
+    step.add_to(problem.background)
+    b, c, d = Var("B"), Var("C"), Var("D")
+    rule = (Struct("staircase", (b,)), (
+        Struct("subset", (c, b)), Struct("step", (c,)), Struct("subset", (d, b)),
+        Struct("step", (d,)), Struct("intersect", (c, d))))
+    examples = [s for _, s in data.examples]
+    atoms = [Struct("staircase", (s,)) for s in examples]
+    ours = problem.background.covers(*rule, problem.background.intern_examples(atoms))
+    covered = set(np.flatnonzero(ours).tolist())
+    rules = [(r.head, r.body) for r in step.rules] + [rule]
+    assert covered == _swi_theory_cover(data, rules, "staircase", examples, tmp_path)
+    by_class = {cls: {k for k, (name, _) in enumerate(data.examples) if name == cls}
+                for cls in synthetic.CLASSES}
+    assert by_class["staircase"] <= covered
+    assert not covered & by_class["step"]
