@@ -256,7 +256,7 @@ class Arena:
         return at, at + len(region), layout
 
 
-SORTED, DENSE, GROUPED = 0, 1, 2
+SORTED, DENSE, GROUPED, MASKED = 0, 1, 2, 3
 
 
 def _layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
@@ -265,8 +265,11 @@ def _layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
     DENSE (one variable): a 0/1 flag per id up to the largest key. GROUPED (two
     variables): ``[n, ptr_0..ptr_n-1, second ids...]``, the second variable's ids of
     first-variable id v at ``ptr[v]:ptr[v+1]`` (a plane has few partners, so a short
-    scan). SORTED: the keys themselves, bisected. The first two are used when they are
-    not much larger than the keys.
+    scan). MASKED (two variables, when every first id's partners lie within 63 ids of
+    its smallest one, as planes of one scene have neighbouring ids): ``[lo_0..lo_n-1,
+    mask_0..mask_n-1]``, partner w of v iff bit ``w - lo[v]`` of ``mask[v]`` is set (one
+    load instead of a scan). SORTED: the keys themselves, bisected. The first three are
+    used when they are not much larger than the keys.
     """
     if not len(keys) or n_bound not in (1, 2):
         return SORTED, keys
@@ -279,7 +282,16 @@ def _layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
         region[keys] = 1
         return DENSE, region
     ptr = np.searchsorted(first, np.arange(top + 2))
-    return GROUPED, np.concatenate([[len(ptr)], ptr, keys & (2 ** KEY_BITS - 1)])
+    second = keys & (2 ** KEY_BITS - 1)
+    lo = np.full(top + 1, 0, dtype=np.int64)
+    starts = ptr[:-1][ptr[:-1] < ptr[1:]]
+    lo[first[starts]] = second[starts]
+    offset = second - lo[first]
+    if len(keys) and offset.max() < 63:      # each id's partners within 63 ids of its first
+        mask = np.zeros(top + 1, dtype=np.int64)
+        np.bitwise_or.at(mask, first, np.left_shift(1, offset))
+        return MASKED, np.concatenate([lo, mask])
+    return GROUPED, np.concatenate([[len(ptr)], ptr, second])
 
 
 def probe_spec(rows: Rows, probe: Probe, arena: Arena) -> list[int]:
@@ -351,6 +363,13 @@ def _holds(m, r, s, data):
             if data[at] == w:
                 return True
         return False
+    if s[2] == 3:
+        v = m[r, s[4]]
+        half = (hi - lo) >> 1
+        if v >= half:
+            return False
+        d = m[r, s[5]] - data[lo + v]
+        return 0 <= d < 63 and (data[lo + half + v] >> d) & 1 != 0
     key = _row_key(m, r, s[4:], s[3])
     at = _lower(data, lo, hi, key)
     return at < hi and data[at] == key
