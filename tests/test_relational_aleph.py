@@ -129,11 +129,12 @@ def test_plane_set_predicates_agree_with_python(files, dataset):
     data, _ = dataset
     answers = query(files["staircase"], print_all(
         "(pos:staircase(S), n_of_parts(S, N), findall(X, subset(X, S), L), length(L, K), "
-        "(intersect(S, [pl02_4, pl09_9]) -> I = yes ; I = no))", "answer(S, N, K, I)"))
-    got = [(list(t.args[0]), t.args[1], t.args[2], t.args[3]) for t in answers]
+        "(intersect(S, [pl02_4, pl09_9]) -> I = yes ; I = no), "
+        "(intersect(S, S) -> J = yes ; J = no))", "answer(S, N, K, I, J)"))
+    got = [(list(t.args[0]), t.args[1], t.args[2], t.args[3], t.args[4]) for t in answers]
     examples = [data.plane_ids(e) for e in data.examples if e.cls == "staircase"]
     # Only the whole staircase holds its second tread pl02_4.
-    assert got == [(ids, len(ids), 2 ** len(ids), "yes" if "pl02_4" in ids else "no")
+    assert got == [(ids, len(ids), 2 ** len(ids), "yes" if "pl02_4" in ids else "no", "no")
                    for ids in examples]
     assert [g[3] for g in got] == ["yes", "no"]
 

@@ -79,8 +79,10 @@ subset([Plane|Sub], [Plane|PlaneSet]) :-
 subset(Sub, [_|PlaneSet]) :-
     subset(Sub, PlaneSet).
 
-% intersect(+PlaneSet1, +PlaneSet2): the two plane sets share a plane.
+% intersect(+PlaneSet1, +PlaneSet2): two different plane sets that share a plane
+% (with intersect(S, S) true, the paper's two-step staircase rule would need one step).
 intersect(PlaneSet1, PlaneSet2) :-
+    PlaneSet1 \\== PlaneSet2,
     member(Plane, PlaneSet1),
     memberchk(Plane, PlaneSet2), !.
 """
