@@ -31,6 +31,9 @@ def _knowledge_base(background) -> KnowledgeBase:
     return kb
 
 
+SEARCH_PARAMS = ("i", "clauselength", "noise", "minpos", "minacc", "nodes", "evalfn", "search")
+
+
 class RuleClassifier(ClassifierMixin, BaseEstimator):
     """ALEPH-style rule learner for one target; ``X`` holds ground target atoms."""
 
@@ -50,9 +53,7 @@ class RuleClassifier(ClassifierMixin, BaseEstimator):
         self.search = search
 
     def settings(self) -> Settings:
-        return Settings().with_("RuleClassifier", i=self.i, clauselength=self.clauselength,
-                                noise=self.noise, minpos=self.minpos, minacc=self.minacc,
-                                nodes=self.nodes, evalfn=self.evalfn, search=self.search)
+        return Settings().with_("RuleClassifier", **_search_params(self))
 
     def fit(self, X: Sequence, y: Sequence, on_event=None) -> RuleClassifier:
         y = np.asarray(y, dtype=bool)
@@ -108,8 +109,7 @@ class OneVsRestRules(ClassifierMixin, BaseEstimator):
         self.kb_ = _knowledge_base(self.background)
         self.classes_ = np.array(sorted(set(labels)))
         self.theories_: dict[str, Theory] = {}
-        params = {k: getattr(self, k) for k in ("i", "clauselength", "noise", "minpos",
-                                                "minacc", "nodes", "evalfn", "search")}
+        params = _search_params(self)
         for cls in self.classes_:
             atoms = [_atom(cls, x) for x in X]
             model = RuleClassifier(self.kb_, _with_head(self.modes, cls), (), **params)
@@ -128,6 +128,11 @@ class OneVsRestRules(ClassifierMixin, BaseEstimator):
             best[better] = quality[better]
             out[better] = cls
         return out
+
+
+def _search_params(estimator) -> dict:
+    """The ALEPH settings an estimator holds (scikit-learn wants them as named parameters)."""
+    return {name: getattr(estimator, name) for name in SEARCH_PARAMS}
 
 
 def _atom(name: str, x) -> Struct:
