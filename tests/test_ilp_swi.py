@@ -205,3 +205,32 @@ def test_papers_two_step_staircase_rule_needs_two_different_steps(tmp_path):
                 for cls in synthetic.CLASSES}
     assert by_class["staircase"] <= covered
     assert not covered & by_class["step"]
+
+
+def test_step_in_generator_is_the_papers_subset_and_step(tmp_path):
+    """``step_in(S, A) :- subset(S, A), step(S)`` (objcat.pipeline.problems.part_rule), the
+    concept-reuse experiment's generator: the staircase rule written with it covers what
+    the paper's ``subset(C,B), step(C), subset(D,B), step(D), intersect(C,D)`` covers, in
+    our engine, through the search's compiled probes and in SWI-Prolog."""
+    from objcat.pipeline.problems import part_rule
+
+    data = synthetic.generate(60, seed=5, clutter=1)
+    step = induce(synthetic.problem(data, "step", clauselength=5))
+    kb = synthetic.problem(data, "staircase").background
+    step.add_to(kb)
+    kb.add_rule(*part_rule("step"))
+    b, c, d = Var("B"), Var("C"), Var("D")
+    head = Struct("staircase", (b,))
+    papers = (Struct("subset", (c, b)), Struct("step", (c,)), Struct("subset", (d, b)),
+              Struct("step", (d,)), Struct("intersect", (c, d)))
+    fused = (Struct("step_in", (c, b)), Struct("step_in", (d, b)), Struct("intersect", (c, d)))
+    examples = [s for _, s in data.examples]
+    rows = kb.intern_examples([Struct("staircase", (s,)) for s in examples])
+    ours = set(np.flatnonzero(kb.covers(head, fused, rows)).tolist())
+    assert ours == set(np.flatnonzero(kb.covers(head, papers, rows)).tolist())
+    is_pos = np.array([cls == "staircase" for cls, _ in data.examples])
+    want = (len(ours & set(np.flatnonzero(is_pos))), len(ours - set(np.flatnonzero(is_pos))))
+    assert _probe_counts(kb, head, fused, rows, [is_pos])[0] == want
+    rules = [(r.head, r.body) for r in step.rules] + [part_rule("step"), (head, fused)]
+    assert ours == _swi_theory_cover(data, rules, "staircase", examples, tmp_path)
+    assert 0 < len(ours) < len(examples)

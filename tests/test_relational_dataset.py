@@ -258,3 +258,32 @@ def test_all_45_mosd_learn_scenes(mosd_learn, tmp_path):
     assert rows["box"]["examples"] >= 50 and rows["cylindric"]["examples"] >= 30
     assert {e.scene for e in dataset.examples} <= {f"learn{n}" for n in
                                                    [*range(25), *range(33, 45)]}
+
+
+def test_single_steps_of_a_staircase_become_step_examples(tmp_path):
+    """``step_class``: each step of a simulated staircase (tread and riser) is a positive of
+    ``step``: disjoint plane sets inside the staircase, each on one ground-truth step."""
+    from objcat.relational.dataset import (
+        BuildOptions,
+        analyse_scene_file,
+        plane_steps,
+        scene_examples,
+    )
+
+    stem = simulated_staircase_scene(tmp_path)
+    path = str(stem.with_suffix(".pcd"))
+    planes, _, truth, _ = analyse_scene_file(path, 0, BuildOptions())
+    plain = scene_examples("s", planes, truth, BuildOptions())
+    with_steps = scene_examples("s", planes, truth, BuildOptions(step_class="step"))
+    steps = [e for e in with_steps if e.cls == "step"]
+    assert not [e for e in plain if e.cls == "step"]
+    assert [e for e in with_steps if e.cls != "step"] == plain
+    assert len(steps) >= 2
+    (whole,) = [e for e in plain if e.cls == "staircase" and e.source == "ground_truth"]
+    on_step = plane_steps(planes, truth.steps)
+    seen: set = set()
+    for example in steps:
+        assert example.source == "subset" and len(example.planes) >= 2
+        assert set(example.planes) < set(whole.planes) and not seen & set(example.planes)
+        assert len({on_step[p] for p in example.planes}) == 1
+        seen |= set(example.planes)

@@ -111,10 +111,16 @@ class Probe:
     fixed: bool            # ground facts: the same answers for every table
     distinct: bool = True  # no two solutions agree on bound and free variables
     done: np.ndarray | None = None   # (not fixed, one bound variable) its values answered
+    layout: int = -1       # >= 0: ``keys`` is already the kernels' region of that layout
+    symbols: object = None  # (LISTS) the knowledge base's symbols, ``done`` one per id
 
     def valid_for(self, rows: Rows) -> bool:
         """Does the probe hold every answer for the input values in ``rows``?"""
-        return self.fixed or self.done is not None and \
+        if self.fixed:
+            return True
+        if self.layout == LISTS:     # every id in a table was interned before it was made
+            return len(self.done) == len(self.symbols)
+        return self.done is not None and \
             _covers(self.done, rows.m[:, rows.index[self.bound[0]]])
 
 
@@ -144,6 +150,8 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
             pattern.append(("c", sid))
     if len(bound) > MAX_KEY_VARS or len(kb.symbols) >= 2 ** KEY_BITS:
         return None
+    if key == ("intersect", 2) and [k for k, _ in pattern] == ["b", "b"]:
+        return _intersect_probe(kb, tuple(bound))
     if unknown or not kb.defined(key):
         return Probe(tuple(bound), tuple(free), _EMPTY, np.zeros((0, len(free)), np.int64),
                      True)
@@ -186,6 +194,30 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
     kb._probes[cache_key] = found = found[:4] + (done,)
     return Probe(tuple(bound), tuple(free), found[1], found[2], False, found[3],
                  done if column is not None else None)
+
+
+def _intersect_probe(kb: KnowledgeBase, bound: tuple[Var, ...]) -> Probe:
+    """``intersect(S, T)`` on two bound sets, tested row by row on the lists' items.
+
+    Memoised answers would hold one pair per row of a sub-set x sub-set table (millions in
+    the concept-reuse experiment); the items of every list symbol are far fewer. The
+    region grows when lists were interned since (``subset/2`` makes them).
+    """
+    if len(bound) == 1:           # intersect(S, S): a set does not intersect itself
+        return Probe(bound, (), _EMPTY, np.zeros((0, 0), np.int64), True)
+    sizes, items = kb._probes.get(("intersect", "lists"), (_EMPTY, []))
+    if len(sizes) < len(kb.symbols):
+        new = [kb.symbols.items(sid) for sid in range(len(sizes), len(kb.symbols))]
+        items = items + [np.sort(i) for i in new if i is not None]
+        sizes = np.concatenate([sizes, [0 if i is None else len(i) for i in new]])
+        kb._probes[("intersect", "lists")] = sizes, items
+    region = kb._probes.get(("intersect", "region"))
+    if region is None or region[0] != len(sizes):
+        ptr = np.concatenate([[0], np.cumsum(sizes)])
+        region = np.concatenate([[len(sizes)], ptr, *items]).astype(np.int64)
+        kb._probes[("intersect", "region")] = region
+    return Probe(bound, (), region, np.zeros((0, 0), np.int64), False,
+                 done=np.ones(len(sizes), dtype=bool), layout=LISTS, symbols=kb.symbols)
 
 
 def _all_distinct(keys: np.ndarray, outs: np.ndarray) -> bool:
@@ -244,7 +276,8 @@ class Arena:
         found = self.slots.get(id(keys))
         if found is not None and found[0] is keys:
             return found[1:]
-        layout, region = _layout(keys, len(probe.bound))
+        layout, region = (probe.layout, keys) if probe.layout >= 0 else \
+            _layout(keys, len(probe.bound))
         if self.size + len(region) > len(self.data):
             grown = np.zeros(max(2 * len(self.data), self.size + len(region)), dtype=np.int64)
             grown[:self.size] = self.data[:self.size]
@@ -256,7 +289,7 @@ class Arena:
         return at, at + len(region), layout
 
 
-SORTED, DENSE, GROUPED, MASKED = 0, 1, 2, 3
+SORTED, DENSE, GROUPED, MASKED, LISTS = 0, 1, 2, 3, 4
 
 
 def _layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
@@ -269,7 +302,8 @@ def _layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
     its smallest one, as planes of one scene have neighbouring ids): ``[lo_0..lo_n-1,
     mask_0..mask_n-1]``, partner w of v iff bit ``w - lo[v]`` of ``mask[v]`` is set (one
     load instead of a scan). SORTED: the keys themselves, bisected. The first three are
-    used when they are not much larger than the keys.
+    used when they are not much larger than the keys. LISTS (``intersect/2`` only, made
+    by ``_intersect_probe``): the items of every list symbol, two lists' items merged.
     """
     if not len(keys) or n_bound not in (1, 2):
         return SORTED, keys
@@ -370,9 +404,30 @@ def _holds(m, r, s, data):
             return False
         d = m[r, s[5]] - data[lo + v]
         return 0 <= d < 63 and (data[lo + half + v] >> d) & 1 != 0
+    if s[2] == 4:
+        return _share_item(data, lo, m[r, s[4]], m[r, s[5]])
     key = _row_key(m, r, s[4:], s[3])
     at = _lower(data, lo, hi, key)
     return at < hi and data[at] == key
+
+
+@njit(cache=True, inline="always")
+def _share_item(data, lo, a, b):
+    """Are lists a and b different and do they share an item (region ``LISTS``)?"""
+    n = data[lo]
+    if a == b or a >= n or b >= n:
+        return False
+    base = lo + 2 + n
+    i, i_end = base + data[lo + 1 + a], base + data[lo + 2 + a]
+    j, j_end = base + data[lo + 1 + b], base + data[lo + 2 + b]
+    while i < i_end and j < j_end:
+        if data[i] == data[j]:
+            return True
+        if data[i] < data[j]:
+            i += 1
+        else:
+            j += 1
+    return False
 
 
 @njit(cache=True)

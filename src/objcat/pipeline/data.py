@@ -238,15 +238,17 @@ def _cached(folder: Path, spec: dict) -> Dataset | None:
 
 
 def simulated_dataset(spec: SimulationSpec, folder: str | os.PathLike[str],
-                      executor: Executor | None = None, options: BuildOptions = ARENA_BUILD
-                      ) -> Dataset:
-    """The dataset of ``spec`` in ``folder`` (scenes in ``folder/scenes``), built once."""
+                      executor: Executor | None = None, options: BuildOptions = ARENA_BUILD,
+                      scenes: str | os.PathLike[str] | None = None) -> Dataset:
+    """The dataset of ``spec`` in ``folder``, built once; its scenes are simulated into
+    ``scenes`` (default ``folder/scenes``) unless already there, so datasets that differ
+    only in ``options`` can share them."""
     folder = Path(folder)
     record = {"kind": "simulated", **spec.to_dict(), "build": _options_dict(options)}
     found = _cached(folder, record)
     if found is not None:
         return found
-    scenes = folder / "scenes"
+    scenes = Path(scenes) if scenes is not None else folder / "scenes"
     scenes.mkdir(parents=True, exist_ok=True)
     with running(executor) as ex:
         results = ex.map(_simulated_scene, range(spec.scenes), spec, scenes, options,

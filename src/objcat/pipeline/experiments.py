@@ -11,10 +11,11 @@ scenes, skips straight to learning. ``size`` picks the scale: ``full`` is the pa
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,7 @@ from objcat.pipeline.crossval import (
     summarise,
 )
 from objcat.pipeline.data import (
+    ARENA_BUILD,
     ARENA_CLASSES,
     PAPER_CLASSES,
     Dataset,
@@ -46,6 +48,7 @@ from objcat.pipeline.data import (
 )
 from objcat.pipeline.problems import ABLATIONS, Problems, make_problems, plane_sets
 from objcat.pipeline.report import Report, plot_coverage, plot_metric, pm
+from objcat.relational.dataset import BuildOptions
 
 PAPER = {"no noise": (97.61, 96.09, 91.36), "noise 10": (97.25, 91.12, 94.09)}
 """Mean accuracy, precision, recall of the paper's Tables 1 and 2 (real arena data)."""
@@ -101,13 +104,20 @@ class Context:
     def datasets(self) -> Path:
         return self.cache or self.out / "datasets"
 
-    def arena(self, **changes) -> Dataset:
+    def arena(self, options: BuildOptions = ARENA_BUILD, **changes) -> Dataset:
+        """The arena dataset of this size (``changes`` to its SimulationSpec); other build
+        ``options`` get their own folder but share the simulated scenes."""
         spec = SimulationSpec(scenes=self.size.scenes, seed=self.seed,
                               objects=self.size.objects)
         if self.size.floor_classes:
             spec = replace(spec, floor_classes=self.size.floor_classes)
         spec = replace(spec, **changes)
-        return simulated_dataset(spec, self.datasets / spec.name, self.executor)
+        folder = self.datasets / spec.name
+        if options != ARENA_BUILD:
+            digest = hashlib.sha1(to_json(asdict(options)).encode()).hexdigest()[:8]
+            return simulated_dataset(spec, folder.with_name(f"{spec.name}-{digest}"),
+                                     self.executor, options, folder / "scenes")
+        return simulated_dataset(spec, folder, self.executor)
 
     def crossval(self, problems: Problems, classes: Sequence[str], groups) -> CrossValidation:
         return crossvalidate(problems, classes, self.size.folds, self.seed, groups,
@@ -224,13 +234,20 @@ def noise(ctx: Context) -> Outcome:
                                       for k, th in theories.items()}})
 
 
-MAX_SUBSET_PLANES = 6
+MAX_SUBSET_PLANES = 8
 """subset/2 enumerates 2^n sub-sets: examples with more planes stay out of ``background``."""
+
+BACKGROUND_NOISE = 10
+"""(ours) Noise of every staircase search in ``background`` (the paper's Table 2 value):
+two intersecting steps also occur in ramps and single steps, so at noise 0 no clause of
+the concept language is acceptable and the theory is the positives themselves."""
 
 
 def background(ctx: Context) -> Outcome:
-    """Concept reuse: learn ``step``, then ``staircase`` from ``step`` rules."""
-    ds = ctx.arena().select(PAPER_CLASSES)
+    """Concept reuse: learn ``step`` (step objects and the single steps of staircases),
+    then ``staircase`` from ``step``: ``step_in(S, A)``, a sub-set S of A that is a step
+    (the paper's ``subset(S, A), step(S)``, ``problems.part_rule``), and ``intersect/2``."""
+    ds = ctx.arena(replace(ARENA_BUILD, step_class="step")).select(PAPER_CLASSES)
     keep = [e for e in ds.examples.examples if len(e.planes) <= MAX_SUBSET_PLANES]
     ds = replace(ds, examples=ds.examples.with_examples(keep))
     labels, sets = _labels(ds), plane_sets(ds)
@@ -240,8 +257,11 @@ def background(ctx: Context) -> Outcome:
     strong = Theory(step.target, tuple(r for r in step.rules
                                        if r.body and (r.pos or 0) >= 0.1 * n_step))
     report = Report("Background knowledge: staircase from step (paper Section 6.3)")
-    report.text(_dataset_text(ds, labels) + f" Examples with more than {MAX_SUBSET_PLANES} "
-                "planes are left out (subset/2 enumerates every sub-set).")
+    report.text(_dataset_text(ds, labels) + " Step examples are the step objects and each "
+                "single step (tread and riser) of a staircase. Examples with more than "
+                f"{MAX_SUBSET_PLANES} planes are left out (subset/2 enumerates every "
+                f"sub-set). Staircase searches use noise {BACKGROUND_NOISE}; `step_in(S, A)` "
+                "is `subset(S, A), step(S)`.")
     _theories(report, {"step": step}, "Step rules learned from all examples")
     settings = {"staircase from planes only": ((), True),
                 "staircase from all step rules": ((step,), False),
@@ -251,7 +271,8 @@ def background(ctx: Context) -> Outcome:
         if bg and not bg[0].rules:
             report.text(f"{name}: no step rule qualifies, so this setting is left out.")
             continue
-        problems = make_problems(ds.facts, sets, labels, background=bg, planes=planes)
+        problems = make_problems(ds.facts, sets, labels, {"noise": BACKGROUND_NOISE},
+                                 background=bg, planes=planes)
         cvs[name] = ctx.crossval(problems, ["staircase"], ds.groups("scene"))
         theories[name] = learn_theories(problems, ["staircase"], ctx.executor)["staircase"]
     report.heading(f"Staircase, {ctx.size.folds}-fold cross-validation")
@@ -261,7 +282,9 @@ def background(ctx: Context) -> Outcome:
         _theories(report, {"staircase": theory}, f"Rules: {name}")
     _accuracy_plot(ctx, cvs, "background_accuracy.png", report)
     return Outcome(report, {"step_rules": len(step.rules), "strong_step_rules": len(strong.rules),
-                            **{k: cv.to_dict() for k, cv in cvs.items()}})
+                            **{k: cv.to_dict() for k, cv in cvs.items()},
+                            "rules": {k: [r.clause for r in t.rules if r.body]
+                                      for k, t in theories.items()}})
 
 
 def ablation(ctx: Context) -> Outcome:

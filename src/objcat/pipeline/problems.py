@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, RuleClassifier, Theory
-from objcat.ilp.terms import Struct, make_list
+from objcat.ilp.terms import Struct, Var, make_list
 from objcat.relational.aleph import PLANE_MODES, SUBSET_MODES, absent_optional, mode_signature
 from objcat.relational.facts import FactBase
 
@@ -54,13 +54,28 @@ def knowledge_base(facts: FactBase, drop: Sequence[str] = ()) -> KnowledgeBase:
 def modes(cls: str, drop: Sequence[str] = (), concepts: Sequence[str] = (),
           planes: bool = True) -> list[str]:
     """Mode declarations of ``cls``: the exported ``.b`` file's, less ``drop``; with
-    ``concepts`` the paper's concept reuse (``subset``, ``intersect`` and one
-    ``modeb(1, C(+planeset))`` per learned concept C); ``planes=False`` leaves only
-    the concept language (``staircase`` from ``step`` and nothing else)."""
+    ``concepts`` the paper's concept reuse: per learned concept C, ``C(+planeset)`` and
+    the generator ``C_in(-planeset, +planeset)`` (``part_rule``), and ``intersect/2``;
+    ``planes=False`` leaves only the concept language (``staircase`` from ``step``)."""
     body = [(r, m) for r, m in PLANE_MODES if planes and mode_signature(m)[0] not in set(drop)]
+    for c in concepts:
+        body += [("1", f"{c}(+planeset)"), ("*", f"{c}_in(-planeset, +planeset)")]
     if concepts:
-        body += list(SUBSET_MODES) + [("1", f"{c}(+planeset)") for c in concepts]
+        body += [m for m in SUBSET_MODES if mode_signature(m[1])[0] == "intersect"]
     return [f"modeh(1, {cls}(+planeset))"] + [f"modeb({r}, {m})" for r, m in body]
+
+
+def part_rule(concept: str) -> tuple[Struct, tuple[Struct, ...]]:
+    """``C_in(S, A) :- subset(S, A), C(S).``: the sub-sets of A that are a C.
+
+    The paper's ``subset(S, A), C(S)`` as one literal. With ``subset/2`` as a mode of its
+    own, each of a plane set's 2^n sub-sets gets its own variable in the bottom clause and
+    the search spends its nodes (and tables of 4^n rows per example) on pairs of sub-sets
+    that are no C; this generator only names the sub-sets that are.
+    """
+    part, whole = Var("S"), Var("A")
+    return (Struct(f"{concept}_in", (part, whole)),
+            (Struct("subset", (part, whole)), Struct(concept, (part,))))
 
 
 @dataclass(frozen=True)
@@ -96,6 +111,7 @@ def make_problems(facts: FactBase, sets: Sequence, labels: Sequence[str],
     kb = knowledge_base(facts, drop)
     for theory in background:
         theory.add_to(kb)
+        kb.add_rule(*part_rule(theory.target[0]))
     merged = {**LEARN_SETTINGS, **(settings or {})}
     for name in merged:
         if name not in LEARN_SETTINGS:

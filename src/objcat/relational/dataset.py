@@ -7,7 +7,10 @@ one-vs-rest, a negative of every other class. Support surfaces (mOSD's table, th
 simulator's floor and room walls) get facts but, unless ``support_examples``, no example;
 objects of unknown class get none either. With ``step_subsets``, an object whose parts are numbered
 steps (a staircase) also gives, as in the paper, one extra positive of its class per run
-of at least ``min_steps`` consecutive steps shorter than the whole staircase.
+of at least ``min_steps`` consecutive steps shorter than the whole staircase. With
+``step_class``, each single step of such an object (its planes, if two or more: a tread
+and its riser) is also an example of that class, the concept the paper learns first and
+then reuses for staircases.
 
 A dataset is a folder: ``examples.json`` (:mod:`objcat.relational.examples`) and
 ``facts.pl`` (the background facts of every scene, readable by any Prolog and by
@@ -49,6 +52,7 @@ class BuildOptions:
     description: DescriptionParams = field(default_factory=DescriptionParams)
     step_subsets: bool = True
     min_steps: int = 2
+    step_class: str | None = None
     support_examples: bool = False
     skip_classes: tuple[str, ...] = NOT_A_CLASS
 
@@ -128,6 +132,10 @@ def scene_examples(key: str, planes: Sequence[Plane], truth: GroundTruth,
                 by_step.setdefault(steps[index], []).append(index)
         examples += [Example(cls, key, tuple(run), "subset")
                      for run in consecutive_runs(by_step, options.min_steps)]
+        if options.step_class:
+            examples += [Example(options.step_class, key, tuple(sorted(step)), "subset")
+                         for _, step in sorted(by_step.items())
+                         if 2 <= len(step) < len(indices)]
     return examples
 
 
