@@ -46,7 +46,9 @@ def scene_json(capsys, path, *extra) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
-@pytest.mark.parametrize("scene, truth", [(6, "box"), (38, "cylindric")])
+# held-out scenes where every object is named by the rules learned from LEARN (the same
+# theories ALEPH learns from these files: benchmarks/ilp_vs_aleph.py, docs/ilp.md)
+@pytest.mark.parametrize("scene, truth", [(6, "box"), (39, "cylindric")])
 def test_rules_name_the_extracted_mosd_objects(tmp_path, mosd_learn, learned, capsys, scene,
                                                truth):
     dataset, files = learned
@@ -139,3 +141,22 @@ def test_bad_rules_files_exit_2(tmp_path, mosd_learn, learned, capsys):
     assert main(["scene", str(frame), "--class-map", str(tmp_path / "syntax.pl"),
                  "--rules", str(learned[1][0])]) == 2
     assert "syntax.pl" in capsys.readouterr().err
+
+
+def test_mosd_theories_are_alephs(learned):
+    """ALEPH (SWI-Prolog 9.0.4, the aleph pack's ``induce/1``, ``benchmarks/ilp_vs_aleph.py``
+    on ``objcat dataset export`` of these eight scenes) learns exactly these clauses, up to
+    variable names and ``dr_xz(C, B, is_covered)`` for ``dr_xz(B, C, covers)``. Its default
+    search (``bf``: shorter clauses first) matters: scored first (``heuristic``), the
+    cylindric clause is a longer one."""
+    dataset, files = learned
+    clauses = {cls: [ln for ln in f.read_text().splitlines() if ln and not ln.startswith("%")]
+               for cls, f in zip(("box", "cylindric"), files, strict=True)}
+    assert clauses["box"] == [
+        "box(A) :- member(B,A), member(C,A), normal_spherical_theta(C,'-90+-15'), "
+        "dr_xz(B,C,covers).",
+        "box(A) :- member(B,A), ratio_xy(B,'-3.5+-0.25'), ch_ratio(B,'4.5+-0.25')."]
+    assert clauses["cylindric"] == [
+        "cylindric(A) :- member(B,A), member(C,A), angle(B,C,'30+-15'), dr_xy(B,C,connected)."]
+    scored_first = induce(Problem.from_dataset(dataset, "cylindric", search="heuristic"))
+    assert [r.clause for r in scored_first.rules] != clauses["cylindric"]

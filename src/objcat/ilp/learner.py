@@ -2,13 +2,18 @@
 
 ``induce`` follows ALEPH's ``induce/0``: take the first positive not yet covered,
 saturate it into the most specific clause of the mode language (the bottom clause, to
-variable depth ``i``), run a best-first branch-and-bound search over clauses built from
-the bottom clause's literals (each literal's input variables bound by the head or by an
-earlier literal, at most ``clauselength`` literals with the head), keep the best clause
-by ``evalfn`` that is acceptable (``noise``, ``minpos``, ``minacc``), add it to the
-theory and drop the positives it covers. When no clause beats the example itself, the
-example is added as a ground fact, as ALEPH does — unless the clause covers fewer than
-``minpos`` positives, which ALEPH leaves out of the theory.
+variable depth ``i``), run a branch-and-bound search over clauses built from the bottom
+clause's literals (each literal's input variables bound by the head or by an earlier
+literal, at most ``clauselength`` literals with the head), keep the best clause by
+``evalfn`` that is acceptable (``noise``, ``minpos``, ``minacc``), add it to the theory
+and drop the positives it covers. When no clause beats the example itself, the example
+is added as a ground fact, as ALEPH's ``find_clause`` does (its search starts from the
+seed as the selected clause; ``minpos`` only bars a clause from replacing it).
+
+The open list is ordered as ALEPH's: ``search=bf`` (its default) takes shorter clauses
+first and, among clauses of one length, the best scored; ``search=heuristic`` the best
+scored first and, among equal scores, the shorter. Equal keys leave in the order they
+came in, as ALEPH's assert/retract queue does.
 
 The search is exact for the given node budget: clauses are enumerated canonically
 (literals in bottom-clause order, so each clause is built once), each child's coverage
@@ -187,10 +192,14 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     nodes = 1
     if acceptable(settings, p, n) and score(ev, p, n, 1) > best.score:
         best = SearchResult((), p, n, score(ev, p, n, 1), nodes)
-    heap = [(-score(ev, p, n, 1), 1, 0, (), frozenset(root.vars), p, n)]
+
+    def key(value: float, length: int) -> tuple:
+        return (length, -value) if settings.search == "bf" else (-value, length)
+
+    heap = [(*key(score(ev, p, n, 1), 1), 0, 1, (), frozenset(root.vars), p, n)]
     tie = 1
     while heap and nodes < settings.nodes:
-        _, length, _, body, bound, p, n = heapq.heappop(heap)
+        *_, length, body, bound, p, n = heapq.heappop(heap)
         if score(ev, p, 0, length + 1) <= best.score or n == 0 or p < settings.minpos:
             continue
         start = body[-1] + 1 if body else 0
@@ -208,8 +217,8 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
                 on_node(nodes)
             if clen < maxlen and cn > 0 and cp >= settings.minpos \
                     and score(ev, cp, 0, clen + 1) > best.score:
-                heapq.heappush(heap, (-cscore, clen, tie, cbody, bound | lits[k].outputs,
-                                      cp, cn))
+                heapq.heappush(heap, (*key(cscore, clen), tie, clen, cbody,
+                                      bound | lits[k].outputs, cp, cn))
                 tie += 1
             if nodes >= settings.nodes:
                 break
@@ -433,11 +442,6 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
         newly = covered[:len(pos)] & remaining
         newly[first] = True
         remaining &= ~newly
-        if rule.pos < settings.minpos:
-            # ALEPH's minpos: "if the best clause covers positive examples below this
-            # number, then it is not added to the current theory" (with minpos 2 this keeps
-            # ground unit clauses out). The seed is still done with.
-            continue
         rules.append(rule)
         if on_event is not None:
             on_event(InduceEvent(len(rules), int(remaining.sum()), len(pos), total_nodes, rule))

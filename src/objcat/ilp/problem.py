@@ -20,7 +20,7 @@ from objcat.ilp.prolog import ReadClause, parse_term, parse_text, read_file
 from objcat.ilp.terms import Struct, conjuncts, format_term, indicator, is_ground, make_list
 
 EVALFNS = ("coverage", "compression", "accuracy", "laplace")
-SEARCHES = ("bf",)
+SEARCHES = ("bf", "heuristic")
 
 
 @dataclass(frozen=True)

@@ -237,10 +237,11 @@ def noise(ctx: Context) -> Outcome:
 MAX_SUBSET_PLANES = 8
 """subset/2 enumerates 2^n sub-sets: examples with more planes stay out of ``background``."""
 
-BACKGROUND_NOISE = 10
-"""(ours) Noise of every staircase search in ``background`` (the paper's Table 2 value):
-two intersecting steps also occur in ramps and single steps, so at noise 0 no clause of
-the concept language is acceptable and the theory is the positives themselves."""
+BACKGROUND_MINACC = 0.65
+"""(ours) Every staircase search in ``background`` accepts any clause at least this
+precise on its training examples (ALEPH's ``minacc``; noise unbounded). Two intersecting
+steps also occur in ramps and single steps, so with the other experiments' noise 0 (or the
+paper's 10) no clause of the concept language is acceptable on our arena data."""
 
 
 def background(ctx: Context) -> Outcome:
@@ -260,8 +261,8 @@ def background(ctx: Context) -> Outcome:
     report.text(_dataset_text(ds, labels) + " Step examples are the step objects and each "
                 "single step (tread and riser) of a staircase. Examples with more than "
                 f"{MAX_SUBSET_PLANES} planes are left out (subset/2 enumerates every "
-                f"sub-set). Staircase searches use noise {BACKGROUND_NOISE}; `step_in(S, A)` "
-                "is `subset(S, A), step(S)`.")
+                f"sub-set). Staircase rules need a training precision of {BACKGROUND_MINACC} "
+                "(ALEPH's minacc, noise unbounded); `step_in(S, A)` is `subset(S, A), step(S)`.")
     _theories(report, {"step": step}, "Step rules learned from all examples")
     settings = {"staircase from planes only": ((), True),
                 "staircase from all step rules": ((step,), False),
@@ -271,7 +272,8 @@ def background(ctx: Context) -> Outcome:
         if bg and not bg[0].rules:
             report.text(f"{name}: no step rule qualifies, so this setting is left out.")
             continue
-        problems = make_problems(ds.facts, sets, labels, {"noise": BACKGROUND_NOISE},
+        problems = make_problems(ds.facts, sets, labels,
+                                 {"noise": len(labels), "minacc": BACKGROUND_MINACC},
                                  background=bg, planes=planes)
         cvs[name] = ctx.crossval(problems, ["staircase"], ds.groups("scene"))
         theories[name] = learn_theories(problems, ["staircase"], ctx.executor)["staircase"]

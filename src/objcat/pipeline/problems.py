@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, RuleClassifier, Theory
+from objcat.ilp.estimator import SEARCH_PARAMS
 from objcat.ilp.terms import Struct, Var, make_list
 from objcat.relational.aleph import PLANE_MODES, SUBSET_MODES, absent_optional, mode_signature
 from objcat.relational.facts import FactBase
@@ -114,7 +115,7 @@ def make_problems(facts: FactBase, sets: Sequence, labels: Sequence[str],
         kb.add_rule(*part_rule(theory.target[0]))
     merged = {**LEARN_SETTINGS, **(settings or {})}
     for name in merged:
-        if name not in LEARN_SETTINGS:
+        if name not in SEARCH_PARAMS:
             raise InputError("settings", f"unknown learner setting {name!r}")
     return Problems(pickle.dumps(kb, protocol=pickle.HIGHEST_PROTOCOL), tuple(sets),
                     tuple(labels), tuple(sorted(merged.items())), tuple(drop),
