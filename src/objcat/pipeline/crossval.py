@@ -6,8 +6,10 @@ folds are stratified on that split (scikit-learn's ``StratifiedKFold``, or
 lends planes to both sides). Each (class, fold) is one task: learn on the other folds,
 classify the held-out fold; tasks run on any :class:`~objcat.parallel.Executor` and give
 the same numbers on each. Per class: accuracy, precision and recall as the mean (and
-standard deviation) over folds, the number of rules per theory and the mean compression
-``P - N - L + 1`` of the rules (P, N: training examples covered; L: literals with head).
+standard deviation) over folds, the number of general rules per theory and their mean
+compression ``P - N - L + 1`` (P, N: training examples covered; L: literals with head);
+the ground facts ALEPH keeps for single positives no clause generalises are left out of
+both, as they only restate training examples.
 A fold in which nothing is predicted positive has no precision and is left out of that
 mean (likewise recall for a fold without positives).
 """
@@ -68,8 +70,12 @@ class FoldResult:
     seconds: float
 
     @property
+    def general_rules(self) -> list:
+        return [r for r in self.theory.rules if r.body]
+
+    @property
     def compressions(self) -> list[int]:
-        return [compression(r) for r in self.theory.rules]
+        return [compression(r) for r in self.general_rules]
 
 
 @contextmanager
@@ -186,7 +192,7 @@ def summarise(results: Sequence[FoldResult]) -> dict[str, ClassSummary]:
         out[cls] = ClassSummary(stats["accuracy"][0], stats["accuracy"][1],
                                 stats["precision"][0], stats["precision"][1],
                                 stats["recall"][0], stats["recall"][1],
-                                float(np.mean([len(r.theory.rules) for r in mine])),
+                                float(np.mean([len(r.general_rules) for r in mine])),
                                 float(np.mean(comps)) if comps else float("nan"), total)
     return out
 

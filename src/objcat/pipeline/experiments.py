@@ -174,7 +174,7 @@ def _cv_tables(report: Report, cvs: dict[str, CrossValidation]) -> None:
 def _rule_tables(report: Report, cvs: dict[str, CrossValidation]) -> None:
     rows = [[name, cls, s.rules, s.compression] for name, cv in cvs.items()
             for cls, s in cv.classes.items()]
-    report.table(rows, ["setting", "class", "rules per theory (mean over folds)",
+    report.table(rows, ["setting", "class", "general rules per theory (mean over folds)",
                         "mean compression P - N - L + 1"])
 
 
