@@ -176,6 +176,18 @@ def test_cli_learn_and_classify_json(tmp_path, capsys):
     assert parse_theory(out.read_text())[0].rules[0].clause == TEXTBOOK
 
 
+def test_cli_learn_search_orders(tmp_path, capsys):
+    """ALEPH's bf (default) and heuristic open-list orders both find the textbook rule;
+    an unknown search is a usage error."""
+    for search in ("bf", "heuristic"):
+        assert main(["learn", str(TRAINS), "--search", search, "--out",
+                     str(tmp_path / "r.pl"), "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["rules"][0]["clause"] == TEXTBOOK
+    with pytest.raises(SystemExit) as stop:
+        main(["learn", str(TRAINS), "--search", "dfs", "--out", str(tmp_path / "r.pl")])
+    assert stop.value.code == 2
+
+
 def test_cli_bad_input_exits_2(tmp_path, capsys):
     stem = _copy_trains(tmp_path)
     stem.with_suffix(".b").write_text("p(.\n")

@@ -19,7 +19,7 @@ from objcat.console import print_json, print_table
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.learner import InduceEvent, induce
-from objcat.ilp.problem import EVALFNS, Problem, _examples, add_clause_term
+from objcat.ilp.problem import EVALFNS, SEARCHES, Problem, _examples, add_clause_term
 from objcat.ilp.prolog import read_file
 from objcat.ilp.terms import Struct, format_term, indicator
 from objcat.ilp.theory import Theory, cover_line, read_theory
@@ -35,6 +35,8 @@ def register(subparsers) -> None:
         learn.add_argument(f"--{name}", type=kind, help=f"ALEPH setting {name} "
                            "(default: the file's set/2, else ALEPH's default)")
     learn.add_argument("--evalfn", choices=EVALFNS)
+    learn.add_argument("--search", choices=SEARCHES, help="bf (ALEPH's default): shorter "
+                       "clauses first; heuristic: best scored first")
     learn.add_argument("--background", action="append", default=[], metavar="RULES.pl",
                        help="learned rules to use as background knowledge (repeatable)")
     learn.add_argument("--subsets", action="store_true", help="dataset folders: add the "
@@ -60,7 +62,7 @@ def _add_background(kb: KnowledgeBase, path: str) -> None:
 
 def run_learn(args: argparse.Namespace) -> int:
     settings = {k: getattr(args, k) for k in ("i", "clauselength", "noise", "minpos",
-                                              "minacc", "nodes", "evalfn")}
+                                              "minacc", "nodes", "evalfn", "search")}
     if Path(args.data).is_dir():
         if args.cls is None:
             raise InputError(args.data, "a dataset folder needs --class")
