@@ -377,27 +377,39 @@ def _holds(m, r, s, data):
 
 @njit(cache=True)
 def _count_hits(m, is_pos, spec, data, pre):
-    """Per probe: how many distinct positive and negative examples have a row it holds for."""
+    """Per probe: how many distinct positive and negative examples have a row it holds for.
+
+    Rows come grouped by example, so a probe's scan of an example stops at its first hit
+    (``after[t]``: where the next example's rows start).
+    """
     out = np.zeros((spec.shape[0], 2), dtype=np.int64)
     rows = np.arange(m.shape[0])
+    total = m.shape[0]
     if pre[0] >= 0:
         total = 0
         for r in range(m.shape[0]):
             if _holds(m, r, pre, data):
                 rows[total] = r
                 total += 1
-        rows = rows[:total]
-    seen = np.full(len(is_pos), -1, dtype=np.int64)
+    after = np.empty(total, dtype=np.int64)
+    end = total
+    for t in range(total - 1, -1, -1):
+        if t + 1 < total and m[rows[t + 1], 0] != m[rows[t], 0]:
+            end = t + 1
+        after[t] = end
     for i in range(spec.shape[0]):
         s = spec[i]
-        for r in rows:
-            e = m[r, 0]
-            if seen[e] != i and _holds(m, r, s, data):
-                seen[e] = i
-                if is_pos[e]:
+        t = 0
+        while t < total:
+            r = rows[t]
+            if _holds(m, r, s, data):
+                if is_pos[m[r, 0]]:
                     out[i, 0] += 1
                 else:
                     out[i, 1] += 1
+                t = after[t]
+            else:
+                t += 1
     return out
 
 
