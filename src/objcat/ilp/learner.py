@@ -23,13 +23,18 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from objcat.ilp.engine import KnowledgeBase, Table
 from objcat.ilp.probes import (
+    ENGINE,
+    NO_CONDITION,
+    SPEC_WIDTH,
+    UNKNOWN,
     Arena,
     Probe,
     Rows,
-    child_counts,
+    count_hits,
     first_rows,
     hit_rows,
     join_rows,
@@ -136,6 +141,9 @@ def _combinations(pools) -> list[tuple]:
     return out
 
 
+EVALFNS = {"coverage": 0, "compression": 1, "accuracy": 2}    # anything else: laplace
+
+
 def score(evalfn: str, p: int, n: int, length: int) -> float:
     """ALEPH's evalfn of a clause covering p positives and n negatives, length literals."""
     if evalfn == "coverage":
@@ -147,9 +155,47 @@ def score(evalfn: str, p: int, n: int, length: int) -> float:
     return (p + 1) / (p + n + 2)
 
 
+@njit(cache=True, inline="always")
+def _score(ev, p, n, length):
+    """``score`` with the evalfn as its code in EVALFNS (3: laplace), as a float."""
+    if ev == 0:
+        return float(p - n)
+    if ev == 1:
+        return float(p - n - length + 1)
+    if ev == 2:
+        return p / (p + n) if p + n else 0.0
+    return (p + 1) / (p + n + 2)
+
+
 def acceptable(settings: Settings, p: int, n: int) -> bool:
     return (n <= settings.noise and p >= settings.minpos
             and (p / (p + n) if p + n else 0.0) >= settings.minacc)
+
+
+@njit(cache=True)
+def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget):
+    """The search's verdict on a node's children (``counts``: their P, N), in order.
+
+    Child i (of the first ``budget``) becomes the best clause when it is acceptable and
+    beats ``best``, and is kept open when it may still be refined into a better one than
+    the best so far. Returns the index of the last new best (-1: none), the children kept
+    open, and every child's score.
+    """
+    top = -1
+    keep = np.empty(min(len(counts), budget), dtype=np.int64)
+    kept = 0
+    scores = np.empty(len(keep))
+    for i in range(len(keep)):
+        p, n = counts[i, 0], counts[i, 1]
+        s = _score(ev, p, n, length)
+        scores[i] = s
+        if n <= noise and p >= minpos and (p / (p + n) if p + n else 0.0) >= minacc \
+                and s > best:
+            top, best = i, s
+        if length < maxlen and n > 0 and p >= minpos and _score(ev, p, 0, length + 1) > best:
+            keep[kept] = i
+            kept += 1
+    return top, keep[:kept], scores
 
 
 @dataclass
@@ -166,19 +212,26 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     """Best-first branch-and-bound over clauses from ``bottom``, scored on ``examples``.
 
     All children of a node are scored in one compiled pass over its binding table (an
-    existence test per child, no rows built, see ``objcat.ilp.probes``); a child's own
-    table is built only if it is taken from the open list, from the longest cached
-    prefix of its body.
+    existence test per child, no rows built, see ``objcat.ilp.probes``) and judged in
+    another (``_decide``); a child's own table is built only if it is taken from the
+    open list, from the longest cached prefix of its body. Sets of variables are bit
+    masks here. ``on_node`` gets the number of nodes after each expansion.
     """
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
     lits = bottom.literals
-    inputs = [lit.inputs for lit in lits]
     n_ex = len(examples)
     is_pos = np.ascontiguousarray(is_pos, dtype=np.bool_)
 
     root = Rows.of(kb.head_table(bottom.head, examples).project(need[0]))
     tables = _TableCache(kb, root, lits, need, is_pos)
+    bits: dict[Var, int] = {}
+
+    def mask(variables) -> int:
+        return sum(bits.setdefault(v, 1 << len(bits)) for v in variables)
+
+    inputs = [mask(lit.inputs) for lit in lits]
+    outputs = [mask(lit.outputs) for lit in lits]
     best = SearchResult(None, 1, 0, score(ev, 1, 0, 1), 0)
     hit = np.zeros(n_ex, dtype=bool)
     hit[root.m[:, 0]] = True
@@ -187,32 +240,41 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     nodes = 1
     if acceptable(settings, p, n) and score(ev, p, n, 1) > best.score:
         best = SearchResult((), p, n, score(ev, p, n, 1), nodes)
-    heap = [(-score(ev, p, n, 1), 1, 0, (), frozenset(root.vars), p, n)]
+    heap = [(-score(ev, p, n, 1), 1, 0, (), mask(root.vars), p, n)]
     tie = 1
+    judge = (EVALFNS.get(ev, 3), maxlen, float(settings.noise), int(settings.minpos),
+             float(settings.minacc))
+    refinements: dict[tuple[int, int], tuple[np.ndarray, list[int]]] = {}
     while heap and nodes < settings.nodes:
         _, length, _, body, bound, p, n = heapq.heappop(heap)
         if score(ev, p, 0, length + 1) <= best.score or n == 0 or p < settings.minpos:
             continue
         start = body[-1] + 1 if body else 0
-        children = [k for k in range(start, len(lits)) if inputs[k] <= bound]
-        if not children:
+        found = refinements.get((start, bound))
+        if found is None:
+            kids = [k for k in range(start, len(lits)) if not inputs[k] & ~bound]
+            found = refinements[(start, bound)] = (np.array(kids, dtype=np.int64), kids)
+        children, kids = found
+        if not kids:
             continue
         clen = length + 1
-        for k, (cp, cn) in zip(children, tables.child_counts(body, children), strict=True):
-            nodes += 1
-            cbody = body + (k,)
-            cscore = score(ev, cp, cn, clen)
-            if acceptable(settings, cp, cn) and cscore > best.score:
-                best = SearchResult(cbody, cp, cn, cscore, nodes)
-            if on_node is not None:
-                on_node(nodes)
-            if clen < maxlen and cn > 0 and cp >= settings.minpos \
-                    and score(ev, cp, 0, clen + 1) > best.score:
-                heapq.heappush(heap, (-cscore, clen, tie, cbody, bound | lits[k].outputs,
-                                      cp, cn))
+        counts = tables.child_counts(body, children)
+        top, keep, scores = _decide(counts, *judge[:1], clen, *judge[1:], float(best.score),
+                                    settings.nodes - nodes)
+        if top >= 0:
+            cp, cn = counts[top].tolist()
+            best = SearchResult(body + (kids[top],), cp, cn, score(ev, cp, cn, clen),
+                                nodes + top + 1)
+        if len(keep):
+            scores, pn = scores.tolist(), counts.tolist()
+            for i in keep.tolist():
+                k = kids[i]
+                heapq.heappush(heap, (-scores[i], clen, tie, body + (k,),
+                                      bound | outputs[k], *pn[i]))
                 tie += 1
-            if nodes >= settings.nodes:
-                break
+        nodes += len(scores)
+        if on_node is not None:
+            on_node(nodes)
     best.nodes = nodes
     return best
 
@@ -238,8 +300,9 @@ class _TableCache:
         self.uses = [lit.inputs | lit.outputs for lit in lits]
         self.outputs = [lit.outputs for lit in lits]
         self.layouts: dict[tuple, int] = {}
-        self.fixed_specs: dict[tuple[int, int], list[int]] = {}
+        self.templates: list[np.ndarray] = []     # per column layout: the fixed specs known
         self.flags: dict = {}
+        self.groups: dict = {}
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
@@ -251,24 +314,38 @@ class _TableCache:
                 self.probes[(k, bound)] = found
         return found
 
-    def spec(self, k: int, rows: Rows) -> list[int] | None:
+    def spec(self, k: int, rows: Rows) -> np.ndarray | None:
         """Literal k's probe over ``rows`` as the kernels read it (None: use the engine).
 
         Kept per table (its values are fixed, so the answers a built-in computed for them
-        stay valid), and for ground facts per column layout, shared by all tables.
+        stay valid; the rows of ``rows.specs``), and for ground facts per column layout,
+        shared by all tables.
         """
-        found = rows.specs.get(k, False)
-        if found is False:
+        found = self.specs(rows)[k]
+        if found[0] == UNKNOWN:
+            fixed = self.templates[rows.layout][k]
+            if fixed[0] != UNKNOWN:
+                found[:] = fixed
+            else:
+                probe = self.probe(k, rows)
+                if probe is None:
+                    found[0] = ENGINE
+                else:
+                    found[:] = probe_spec(rows, probe, self.arena)
+                    if probe.fixed:
+                        fixed[:] = found
+        return None if found[0] == ENGINE else found
+
+    def specs(self, rows: Rows) -> np.ndarray:
+        """The spec rows of ``rows`` (UNKNOWN where not asked for yet)."""
+        if rows.specs is None:
             if rows.layout < 0:
                 rows.layout = self.layouts.setdefault(rows.vars, len(self.layouts))
-            found = self.fixed_specs.get((k, rows.layout), False)
-            if found is False:
-                probe = self.probe(k, rows)
-                found = None if probe is None else probe_spec(rows, probe, self.arena)
-                if probe is not None and probe.fixed:
-                    self.fixed_specs[(k, rows.layout)] = found
-            rows.specs[k] = found
-        return found
+                if rows.layout == len(self.templates):
+                    self.templates.append(np.full((len(self.lits), SPEC_WIDTH), UNKNOWN,
+                                                  dtype=np.int64))
+            rows.specs = self.templates[rows.layout].copy()
+        return rows.specs
 
     def filter(self, rows: Rows, k: int) -> Rows:
         """The rows for which literal k has a solution (its free variables not added)."""
@@ -291,7 +368,7 @@ class _TableCache:
                 joined = Rows(joined.m[first], joined.vars)
         return joined
 
-    def child_counts(self, body: tuple[int, ...], children: list[int]) -> list:
+    def child_counts(self, body: tuple[int, ...], children: np.ndarray) -> np.ndarray:
         """(P, N) of ``body`` plus each child literal, in the order of ``children``.
 
         Children that read no deferred literal's outputs are scored on the table of the
@@ -300,35 +377,52 @@ class _TableCache:
         node's own table is built only when one of its children is expanded.
         """
         flags = self.deferrable(body)
-        deferred = [k for k, f in zip(body, flags, strict=True) if f]
-        if not deferred:
-            scopes = {(): range(len(children))}
-        else:
-            scopes: dict[tuple, list[int]] = {}
-            for i, k in enumerate(children):
-                used = self.uses[k]
-                uses = tuple(d for d in deferred if not self.outputs[d].isdisjoint(used))
-                scopes.setdefault(uses, []).append(i)
-        out = [None] * len(children)
-        for uses, members in scopes.items():
+        if True not in flags:
+            scope, given = self._scope(body, flags, ())
+            return self._score(body, flags, scope, given, children)
+        deferred = tuple([k for k, f in zip(body, flags, strict=True) if f])
+        out = np.empty((len(children), 2), dtype=np.int64)
+        for uses, members in self._groups(deferred, children):
             scope, given = self._scope(body, flags, uses)
-            specs = [self.spec(children[i], scope) for i in members]
-            if given is not None and None in specs:    # rare: use the node's own table
-                scope, given = self.table(body, flags), None
-                specs = [self.spec(children[i], scope) for i in members]
-            fast = [(i, p) for i, p in zip(members, specs, strict=True) if p is not None]
-            for i, spec in zip(members, specs, strict=True):
-                if spec is None:
-                    hit = self.kb.exists(scope.table(), self.lits[children[i]].literal)
-                    out[i] = self._counts(scope.m[hit, 0])
-            if fast:
-                counts = child_counts(scope, [p for _, p in fast], self.arena, self.is_pos,
-                                      given)
-                for (i, _), c in zip(fast, counts.tolist(), strict=True):
-                    out[i] = c
+            out[members] = self._score(body, flags, scope, given, children[members])
         return out
 
-    def _scope(self, body, flags, uses) -> tuple[Rows, list[int] | None]:
+    def _groups(self, deferred: tuple[int, ...], children: np.ndarray) -> list:
+        """Children by the deferred literals whose outputs they read (in order of first
+        appearance), as (those literals, the children's positions)."""
+        key = (deferred, children.tobytes())
+        found = self.groups.get(key)
+        if found is None:
+            groups: dict[tuple, list[int]] = {}
+            for i, k in enumerate(children.tolist()):
+                used = self.uses[k]
+                uses = tuple(d for d in deferred if not self.outputs[d].isdisjoint(used))
+                groups.setdefault(uses, []).append(i)
+            found = self.groups[key] = [(u, np.array(m)) for u, m in groups.items()]
+        return found
+
+    def _score(self, body, flags, scope: Rows, given, children: np.ndarray) -> np.ndarray:
+        """(P, N) of each child on ``scope`` (rows where ``given`` holds), probes first."""
+        specs = self.specs(scope)
+        pre = NO_CONDITION if given is None else given
+        counts, missing = count_hits(scope.m, self.is_pos, specs, children, self.arena.data,
+                                     pre)
+        if not missing:
+            return counts
+        todo = np.flatnonzero(counts[:, 0] < 0)
+        engine = [i for i in todo.tolist() if self.spec(int(children[i]), scope) is None]
+        if engine and given is not None:    # rare: use the node's own table
+            return self._score(body, flags, self.table(body, flags), None, children)
+        for i in engine:
+            hit = self.kb.exists(scope.table(), self.lits[int(children[i])].literal)
+            counts[i] = self._counts(scope.m[hit, 0])
+        if len(engine) < len(todo):
+            redo = np.setdiff1d(todo, engine)
+            counts[redo] = count_hits(scope.m, self.is_pos, specs, children[redo],
+                                      self.arena.data, pre)[0]
+        return counts
+
+    def _scope(self, body, flags, uses) -> tuple[Rows, np.ndarray | None]:
         """The table children reading ``uses`` are scored on, and a row condition."""
         if not uses and body:
             prefix = self.table(body[:-1], flags[:-1])
@@ -352,11 +446,12 @@ class _TableCache:
         if found is None:
             if not body:
                 return ()
+            parent = self.flags.get(body[:-1]) or self.deferrable(body[:-1])
             k = body[-1]
-            used = self.uses[k]
-            found = tuple(f and self.outputs[j].isdisjoint(used) for j, f in
-                          zip(body[:-1], self.deferrable(body[:-1]), strict=True))
-            found = self.flags[body] = found + (bool(self.outputs[k]),)
+            used, outputs = self.uses[k], self.outputs
+            found = self.flags[body] = tuple([
+                f and outputs[j].isdisjoint(used) for j, f in zip(body, parent, strict=False)
+            ]) + (bool(outputs[k]),)
         return found
 
     def table(self, body: tuple[int, ...], flags: tuple[bool, ...]) -> Rows:
@@ -414,13 +509,15 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
         first = int(np.flatnonzero(remaining)[0])
         bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
         active = np.r_[remaining, np.ones(len(neg), bool)]
-        done, left = total_nodes, int(remaining.sum())
+        done, left, shown = total_nodes, int(remaining.sum()), [0]
 
-        def report(n, done=done, left=left):
-            if on_event is not None and n % 200 == 0:
+        def report(n, done=done, left=left, shown=shown):
+            if n // 200 > shown[0]:       # about every 200 nodes
+                shown[0] = n // 200
                 on_event(InduceEvent(len(rules), left, len(pos), done + n))
 
-        found = search(kb, bottom, everything[active], is_pos[active], settings, report)
+        found = search(kb, bottom, everything[active], is_pos[active], settings,
+                       report if on_event is not None else None)
         total_nodes += found.nodes
         if found.body is None:
             head, body = problem.positives[first], ()

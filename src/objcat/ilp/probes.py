@@ -36,12 +36,13 @@ class Rows:
     m: np.ndarray
     vars: tuple[Var, ...]
     index: dict = field(init=False, repr=False, compare=False)
-    specs: dict = field(init=False, repr=False, compare=False)   # the search's, per literal
+    # the search's: one probe_spec row per bottom literal (UNKNOWN / ENGINE in column 0)
+    specs: np.ndarray | None = field(init=False, repr=False, compare=False)
     layout: int = field(init=False, repr=False, compare=False)  # the search's id of vars
 
     def __post_init__(self):
         self.index = {v: 1 + j for j, v in enumerate(self.vars)}
-        self.specs = {}
+        self.specs = None
         self.layout = -1
 
     def __len__(self) -> int:
@@ -301,6 +302,11 @@ def probe_spec(rows: Rows, probe: Probe, arena: Arena) -> list[int]:
     return [start, stop, layout, len(cols), *cols] + [0] * (MAX_KEY_VARS - len(cols))
 
 
+UNKNOWN, ENGINE = -1, -2     # a spec row not computed yet / a literal only the engine answers
+SPEC_WIDTH = 4 + MAX_KEY_VARS
+NO_CONDITION = np.full(SPEC_WIDTH, -1, dtype=np.int64)
+
+
 def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.ndarray,
                  given: list[int] | None = None) -> np.ndarray:
     """(positives, negatives) covered by each probe (``probe_spec``) added to ``rows``.
@@ -308,14 +314,14 @@ def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.nd
     ``given``: only rows for which this probe holds count (the node's own last literal,
     so the node's table need not be built to score its children).
     """
-    pre = given if given is not None else [-1] * (4 + MAX_KEY_VARS)
-    return _count_hits(rows.m, is_pos, np.array(specs, dtype=np.int64), arena.data,
-                       np.array(pre, dtype=np.int64))
+    pre = NO_CONDITION if given is None else np.asarray(given, dtype=np.int64)
+    specs = np.array(specs, dtype=np.int64).reshape(-1, SPEC_WIDTH)
+    return count_hits(rows.m, is_pos, specs, np.arange(len(specs)), arena.data, pre)[0]
 
 
 def hit_rows(rows: Rows, spec: list[int], arena: Arena) -> Rows:
     """The rows for which a probe (``probe_spec``) holds, in order."""
-    return Rows(_filter(rows.m, np.array(spec, dtype=np.int64), arena.data), rows.vars)
+    return Rows(_filter(rows.m, np.asarray(spec, dtype=np.int64), arena.data), rows.vars)
 
 
 def join_rows(rows: Rows, probe: Probe) -> Rows:
@@ -376,13 +382,16 @@ def _holds(m, r, s, data):
 
 
 @njit(cache=True)
-def _count_hits(m, is_pos, spec, data, pre):
-    """Per probe: how many distinct positive and negative examples have a row it holds for.
+def count_hits(m, is_pos, specs, kids, data, pre):
+    """Per literal ``kids[i]``: distinct positive and negative examples with a row its
+    probe (row ``specs[kids[i]]``, see ``probe_spec``) holds for, and how many literals
+    had no probe (``specs`` row starting UNKNOWN or ENGINE; their counts are -1).
 
     Rows come grouped by example, so a probe's scan of an example stops at its first hit
-    (``after[t]``: where the next example's rows start).
+    (``after[t]``: where the next example's rows start). ``pre``: only rows it holds for
+    count (``NO_CONDITION``: all).
     """
-    out = np.zeros((spec.shape[0], 2), dtype=np.int64)
+    out = np.zeros((len(kids), 2), dtype=np.int64)
     rows = np.arange(m.shape[0])
     total = m.shape[0]
     if pre[0] >= 0:
@@ -397,8 +406,13 @@ def _count_hits(m, is_pos, spec, data, pre):
         if t + 1 < total and m[rows[t + 1], 0] != m[rows[t], 0]:
             end = t + 1
         after[t] = end
-    for i in range(spec.shape[0]):
-        s = spec[i]
+    missing = 0
+    for i in range(len(kids)):
+        s = specs[kids[i]]
+        if s[0] < 0:
+            out[i, 0] = out[i, 1] = -1
+            missing += 1
+            continue
         t = 0
         while t < total:
             r = rows[t]
@@ -410,7 +424,7 @@ def _count_hits(m, is_pos, spec, data, pre):
                 t = after[t]
             else:
                 t += 1
-    return out
+    return out, missing
 
 
 @njit(cache=True)
