@@ -27,6 +27,7 @@ from numba import njit
 
 from objcat.ilp.engine import KnowledgeBase, Table
 from objcat.ilp.probes import (
+    ALL_ROWS,
     ENGINE,
     NO_CONDITION,
     SPEC_WIDTH,
@@ -36,10 +37,11 @@ from objcat.ilp.probes import (
     Rows,
     count_hits,
     first_rows,
-    hit_rows,
     join_rows,
     make_probe,
     probe_spec,
+    selected_rows,
+    take,
 )
 from objcat.ilp.problem import Mode, Problem, Settings
 from objcat.ilp.terms import Struct, Var
@@ -303,6 +305,8 @@ class _TableCache:
         self.templates: list[np.ndarray] = []     # per column layout: the fixed specs known
         self.flags: dict = {}
         self.groups: dict = {}
+        self.selected: dict[tuple[int, int], tuple[Rows, np.ndarray]] = {}
+        self.selected_rows = 0
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
@@ -349,10 +353,15 @@ class _TableCache:
 
     def filter(self, rows: Rows, k: int) -> Rows:
         """The rows for which literal k has a solution (its free variables not added)."""
+        found = self.selected.get((k, id(rows)))
+        if found is not None and found[0] is rows:
+            return Rows(take(rows.m, found[1]), rows.vars)
         spec = self.spec(k, rows)
         if spec is None:
             return rows.take(self.kb.exists(rows.table(), self.lits[k].literal))
-        return hit_rows(rows, spec, self.arena)
+        selected = selected_rows(rows.m, spec, self.arena.data)
+        self._select(rows, k, selected)
+        return Rows(take(rows.m, selected), rows.vars)
 
     def join(self, rows: Rows, k: int) -> Rows:
         """Every row extended by each solution of literal k."""
@@ -365,7 +374,7 @@ class _TableCache:
         if not probe.distinct:
             first = first_rows(joined.m)
             if len(first) < len(joined):
-                joined = Rows(joined.m[first], joined.vars)
+                joined = Rows(take(joined.m, first), joined.vars)
         return joined
 
     def child_counts(self, body: tuple[int, ...], children: np.ndarray) -> np.ndarray:
@@ -404,23 +413,42 @@ class _TableCache:
     def _score(self, body, flags, scope: Rows, given, children: np.ndarray) -> np.ndarray:
         """(P, N) of each child on ``scope`` (rows where ``given`` holds), probes first."""
         specs = self.specs(scope)
-        pre = NO_CONDITION if given is None else given
-        counts, missing = count_hits(scope.m, self.is_pos, specs, children, self.arena.data,
-                                     pre)
-        if not missing:
-            return counts
-        todo = np.flatnonzero(counts[:, 0] < 0)
-        engine = [i for i in todo.tolist() if self.spec(int(children[i]), scope) is None]
-        if engine and given is not None:    # rare: use the node's own table
-            return self._score(body, flags, self.table(body, flags), None, children)
-        for i in engine:
-            hit = self.kb.exists(scope.table(), self.lits[int(children[i])].literal)
-            counts[i] = self._counts(scope.m[hit, 0])
-        if len(engine) < len(todo):
-            redo = np.setdiff1d(todo, engine)
-            counts[redo] = count_hits(scope.m, self.is_pos, specs, children[redo],
-                                      self.arena.data, pre)[0]
+        sel, pre = ALL_ROWS, NO_CONDITION
+        if given is not None:
+            found = self.selected.get((body[-1], id(scope)))
+            if found is not None and found[0] is scope:
+                sel = found[1]
+            else:
+                pre = given
+        counts, status, rows = count_hits(scope.m, self.is_pos, specs, children,
+                                          self.arena.data, pre, sel)
+        if status < 0:
+            kids = children.tolist()
+            engine = [i for i, k in enumerate(kids) if self.spec(k, scope) is None]
+            if engine and given is not None:    # rare: use the node's own table
+                return self._score(body, flags, self.table(body, flags), None, children)
+            counts, status, rows = count_hits(scope.m, self.is_pos, specs, children,
+                                              self.arena.data, pre, sel)
+        if pre is given:
+            self._select(scope, body[-1], rows)
+        if status:
+            for i in np.flatnonzero(counts[:, 0] < 0).tolist():
+                hit = self.kb.exists(scope.table(), self.lits[int(children[i])].literal)
+                counts[i] = self._counts(scope.m[hit, 0])
         return counts
+
+    def _select(self, rows: Rows, k: int, selected: np.ndarray) -> None:
+        """Keep the rows of ``rows`` literal k holds for (bounded), for ``filter``: the
+        children of a node are scored on its parent's table with its last literal as the
+        row condition, so when one of them is expanded, the node's own table is those rows.
+        """
+        while self.selected_rows + len(selected) > self.max_rows // 2 and self.selected:
+            self.selected_rows -= len(self.selected.pop(next(iter(self.selected)))[1])
+        old = self.selected.pop((k, id(rows)), None)
+        if old is not None:
+            self.selected_rows -= len(old[1])
+        self.selected[(k, id(rows))] = (rows, selected)
+        self.selected_rows += len(selected)
 
     def _scope(self, body, flags, uses) -> tuple[Rows, np.ndarray | None]:
         """The table children reading ``uses`` are scored on, and a row condition."""

@@ -71,12 +71,12 @@ class Rows:
         names = tuple(v for v in self.vars if v in keep)
         if names == self.vars:
             return self
-        m = self.m[:, [0] + [self.column(v) for v in names]]
+        m = take(self.m, None, np.array([0] + [self.column(v) for v in names]))
         if len(m) > 1:
             first = first_rows(m)
             if len(first) < len(m):
-                m = m[first]
-        return Rows(np.ascontiguousarray(m), names)
+                m = take(m, first)
+        return Rows(m, names)
 
 
 def first_rows(m: np.ndarray) -> np.ndarray:
@@ -305,6 +305,7 @@ def probe_spec(rows: Rows, probe: Probe, arena: Arena) -> list[int]:
 UNKNOWN, ENGINE = -1, -2     # a spec row not computed yet / a literal only the engine answers
 SPEC_WIDTH = 4 + MAX_KEY_VARS
 NO_CONDITION = np.full(SPEC_WIDTH, -1, dtype=np.int64)
+ALL_ROWS = np.full(1, -1, dtype=np.int64)
 
 
 def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.ndarray,
@@ -316,12 +317,14 @@ def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.nd
     """
     pre = NO_CONDITION if given is None else np.asarray(given, dtype=np.int64)
     specs = np.array(specs, dtype=np.int64).reshape(-1, SPEC_WIDTH)
-    return count_hits(rows.m, is_pos, specs, np.arange(len(specs)), arena.data, pre)[0]
+    return count_hits(rows.m, is_pos, specs, np.arange(len(specs)), arena.data, pre,
+                      ALL_ROWS)[0]
 
 
 def hit_rows(rows: Rows, spec: list[int], arena: Arena) -> Rows:
     """The rows for which a probe (``probe_spec``) holds, in order."""
-    return Rows(_filter(rows.m, np.asarray(spec, dtype=np.int64), arena.data), rows.vars)
+    return Rows(take(rows.m, selected_rows(rows.m, np.asarray(spec, dtype=np.int64),
+                                           arena.data)), rows.vars)
 
 
 def join_rows(rows: Rows, probe: Probe) -> Rows:
@@ -382,21 +385,32 @@ def _holds(m, r, s, data):
 
 
 @njit(cache=True)
-def count_hits(m, is_pos, specs, kids, data, pre):
+def count_hits(m, is_pos, specs, kids, data, pre, sel):
     """Per literal ``kids[i]``: distinct positive and negative examples with a row its
-    probe (row ``specs[kids[i]]``, see ``probe_spec``) holds for, and how many literals
-    had no probe (``specs`` row starting UNKNOWN or ENGINE; their counts are -1).
+    probe (row ``specs[kids[i]]``, see ``probe_spec``) holds for.
 
-    Rows come grouped by example, so a probe's scan of an example stops at its first hit
-    (``after[t]``: where the next example's rows start). ``pre``: only rows it holds for
-    count (``NO_CONDITION``: all).
+    Returns the counts; a status: -1 if a spec is UNKNOWN (nothing counted), else how
+    many are ENGINE (their counts are -1); and the rows that counted: those of ``sel``
+    (``ALL_ROWS``: every row) for which ``pre`` holds (``NO_CONDITION``: all). Rows come
+    grouped by example, so a probe's scan of an example stops at its first hit
+    (``after[t]``: where the next example's rows start).
     """
     out = np.zeros((len(kids), 2), dtype=np.int64)
-    rows = np.arange(m.shape[0])
-    total = m.shape[0]
+    status = 0
+    for i in range(len(kids)):
+        if specs[kids[i], 0] == UNKNOWN:
+            return out, -1, sel[:0]
+        if specs[kids[i], 0] < 0:
+            status += 1
+    if len(sel) == 1 and sel[0] < 0:
+        rows = np.arange(m.shape[0])
+    else:
+        rows = sel.copy()      # (a copy: numba's loops below run twice as fast)
+    total = len(rows)
     if pre[0] >= 0:
         total = 0
-        for r in range(m.shape[0]):
+        for t in range(len(rows)):
+            r = rows[t]
             if _holds(m, r, pre, data):
                 rows[total] = r
                 total += 1
@@ -406,12 +420,10 @@ def count_hits(m, is_pos, specs, kids, data, pre):
         if t + 1 < total and m[rows[t + 1], 0] != m[rows[t], 0]:
             end = t + 1
         after[t] = end
-    missing = 0
     for i in range(len(kids)):
         s = specs[kids[i]]
         if s[0] < 0:
             out[i, 0] = out[i, 1] = -1
-            missing += 1
             continue
         t = 0
         while t < total:
@@ -424,23 +436,35 @@ def count_hits(m, is_pos, specs, kids, data, pre):
                 t = after[t]
             else:
                 t += 1
-    return out, missing
+    return out, status, rows[:total]
+
+
+def take(m: np.ndarray, rows: np.ndarray | None, cols: np.ndarray | None = None) -> np.ndarray:
+    """``m[rows][:, cols]`` (None: all) as a new C-ordered array, in one compiled copy
+    (NumPy's fancy indexing of the search's tables costs more than the search's tests)."""
+    return _take(m, np.arange(len(m)) if rows is None else rows,
+                 np.arange(m.shape[1]) if cols is None else cols)
 
 
 @njit(cache=True)
-def _filter(m, spec, data):
-    """The rows of m for which the probe holds, in order."""
-    keep = np.zeros(m.shape[0], dtype=np.int64)
+def _take(m, rows, cols):
+    out = np.empty((len(rows), len(cols)), dtype=m.dtype)
+    for t in range(len(rows)):
+        for j in range(len(cols)):
+            out[t, j] = m[rows[t], cols[j]]
+    return out
+
+
+@njit(cache=True)
+def selected_rows(m, spec, data):
+    """The indices of the rows of m for which the probe holds, in order."""
+    keep = np.empty(m.shape[0], dtype=np.int64)
     total = 0
     for r in range(m.shape[0]):
         if _holds(m, r, spec, data):
             keep[total] = r
             total += 1
-    out = np.empty((total, m.shape[1]), dtype=np.int64)
-    for t in range(total):
-        for j in range(m.shape[1]):
-            out[t, j] = m[keep[t], j]
-    return out
+    return keep[:total]
 
 
 @njit(cache=True)
