@@ -21,6 +21,7 @@ from objcat.ilp import (
     read_theory,
     synthetic,
 )
+from objcat.ilp.probes import ALL_ROWS, NO_CONDITION, Arena, Probe, Rows, count_hits, probe_spec
 from objcat.ilp.prolog import parse_term, parse_text
 from objcat.ilp.terms import Struct, Var, format_term, list_items
 
@@ -272,7 +273,9 @@ def test_dataset_folder_learns_like_its_aleph_files(tmp_path):
 def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
     """Each child the search scores (compiled probes over ground facts and a background
     rule, the fused row condition, and the engine's fallback for a four-input literal)
-    covers the positives and negatives that evaluating the whole clause covers."""
+    covers the positives and negatives that evaluating the whole clause covers, and the
+    one-pass verdict (``_judge``: which child is the new best, which stay open, with what
+    counts) is the one the full counts give."""
     from objcat.ilp import learner, parse_mode, saturate
     from objcat.ilp.problem import add_clause_term
 
@@ -281,8 +284,8 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
     quads = [Struct("quad", tuple(list_items(s)[i] for i in
                                   rng.integers(len(list_items(s)), size=4)))
              for _, s in data.examples for _ in range(4)]
-    checked = []
-    scored = learner._TableCache.child_counts
+    checked, verdicts, spread = [], [], []
+    scored, judged = learner._TableCache.child_counts, learner._TableCache.judge
     for cls in synthetic.CLASSES:
         problem = synthetic.problem(data, cls, clauselength=4, nodes=300)
         kb = problem.background
@@ -297,18 +300,84 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
         for seed in problem.positives[:3]:
             bottom = saturate(kb, seed, problem.head_mode, problem.body_modes(), 2)
 
-            def checking(self, body, children, bottom=bottom, kb=kb, examples=examples,
-                         is_pos=is_pos):
+            def checking(self, body, children, rules, bottom=bottom, kb=kb,
+                         examples=examples, is_pos=is_pos):
+                verdict = judged(self, body, children, rules)
                 counts = scored(self, body, children)
-                for k, (p, n) in zip(children, counts, strict=True):
+                full = []
+                for k, (p, n) in zip(children.tolist(), counts, strict=True):
                     lits = [bottom.literals[j].literal for j in body + (k,)]
                     covered = kb.covers(bottom.head, lits, examples)
-                    assert (p, n) == (int((covered & is_pos).sum()),
-                                      int((covered & ~is_pos).sum())), lits
+                    full.append((int((covered & is_pos).sum()),
+                                 int((covered & ~is_pos).sum())))
+                    assert (p, n) == full[-1], lits
                     checked.append(lits[-1].functor)
-                return counts
+                    spread.append(full[-1])
+                if verdict is not None:
+                    full = np.array(full, dtype=np.int64).reshape(-1, 2)
+                    top, keep, scores = learner._decide(full, *rules)
+                    expect = (top, *(full[top].tolist() if top >= 0 else []),
+                              keep.tolist(), scores[keep].tolist(), full[keep].tolist())
+                    top, p, n, keep, scores, kept_p, kept_n = verdict
+                    got = (top, *([p, n] if top >= 0 else []), keep.tolist(),
+                           scores.tolist(), np.c_[kept_p, kept_n].tolist())
+                    assert got == expect, (body, children)
+                    verdicts.append(len(keep))
+                return verdict
 
-            monkeypatch.setattr(learner._TableCache, "child_counts", checking)
+            monkeypatch.setattr(learner._TableCache, "judge", checking)
             learner.search(kb, bottom, examples, is_pos, problem.settings)
     assert {"quad", "apart", "angle", "member", "dr_xz"} <= set(checked)
     assert len(checked) >= 300
+    assert len(verdicts) >= 40 and sum(verdicts) >= 30      # kept children compared
+    assert len(set(spread)) > 10        # coverage varies: the test is not trivial
+
+
+def _random_probe(rng, variables) -> Probe:
+    """A ground-fact probe on one or two of ``variables`` holding for random values."""
+    bound = tuple(rng.choice(variables, size=rng.integers(1, 3), replace=False).tolist())
+    keys = rng.integers(0, 12, size=(rng.integers(0, 40), len(bound)))
+    packed = np.unique(keys[:, 0] << 21 | keys[:, 1] if len(bound) == 2 else keys[:, 0])
+    return Probe(bound, (), packed, np.zeros((len(packed), 0), np.int64), True)
+
+
+def test_one_pass_verdict_is_the_verdict_of_the_full_counts():
+    """``_judge`` stops counting a child once its verdict is settled; on random tables
+    (rows grouped by example, positives first), probes, row conditions and search states
+    it picks the same best child and keeps the same children open, with the same counts,
+    as ``_decide`` on the full counts of ``count_hits``."""
+    from objcat.ilp.learner import _decide, _judge
+
+    rng = np.random.default_rng(7)
+    variables = [Var("A"), Var("B"), Var("C")]
+    pruned = kept = 0
+    for _ in range(400):
+        n_ex = int(rng.integers(1, 25))
+        is_pos = np.arange(n_ex) < rng.integers(0, n_ex + 1)
+        ex = np.repeat(np.arange(n_ex), rng.integers(0, 6, size=n_ex))
+        m = np.column_stack([ex, rng.integers(0, 12, size=(len(ex), 3))]).astype(np.int64)
+        rows, arena = Rows(m, tuple(variables)), Arena()
+        specs = np.array([probe_spec(rows, _random_probe(rng, variables), arena)
+                          for _ in range(int(rng.integers(1, 9)))], dtype=np.int64)
+        pre = NO_CONDITION if rng.random() < 0.5 else \
+            np.array(probe_spec(rows, _random_probe(rng, variables), arena), dtype=np.int64)
+        kids = np.arange(len(specs))
+        rules = (int(rng.integers(0, 4)), int(rng.integers(1, 4)), int(rng.integers(2, 5)),
+                 float(rng.integers(0, 3)), int(rng.integers(1, 3)),
+                 float(rng.choice([0.0, 0.5])), float(rng.integers(-3, 4)) / 2,
+                 int(rng.integers(1, len(kids) + 2)))
+        counts = count_hits(m, is_pos, specs, kids, arena.data, pre, ALL_ROWS)[0]
+        top, keep, scores = _decide(counts, *rules)
+        status, *got = _judge(m, is_pos, specs, kids, arena.data, pre, ALL_ROWS, *rules)
+        assert status == 0
+        got = got[:-1]
+        expect = [top, *(counts[top].tolist() if top >= 0 else got[1:3]), keep,
+                  scores[keep], counts[keep, 0], counts[keep, 1]]
+        assert [np.asarray(g).tolist() for g in got] == \
+            [np.asarray(e).tolist() for e in expect]
+        kept += len(keep)
+        pruned += int(np.sum(counts[:, 1] > rules[3]))
+    assert kept > 100 and pruned > 300      # open children and settled ones both compared
+    m = np.array([[0, 0, 0, 0], [1, 0, 0, 0]], dtype=np.int64)    # a negative row first
+    assert _judge(m, np.array([False, True]), specs, kids, arena.data, NO_CONDITION,
+                  ALL_ROWS, *rules)[0] == -2

@@ -35,6 +35,7 @@ from objcat.ilp.probes import (
     Arena,
     Probe,
     Rows,
+    _holds,
     count_hits,
     first_rows,
     join_rows,
@@ -191,13 +192,109 @@ def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget):
         p, n = counts[i, 0], counts[i, 1]
         s = _score(ev, p, n, length)
         scores[i] = s
-        if n <= noise and p >= minpos and (p / (p + n) if p + n else 0.0) >= minacc \
-                and s > best:
+        if _beats(ev, p, n, length, noise, minpos, minacc, best):
             top, best = i, s
         if length < maxlen and n > 0 and p >= minpos and _score(ev, p, 0, length + 1) > best:
             keep[kept] = i
             kept += 1
     return top, keep[:kept], scores
+
+
+@njit(cache=True, inline="always")
+def _beats(ev, p, n, length, noise, minpos, minacc, best):
+    """Is a clause covering (p, n) acceptable and better than ``best``? (Once false, it
+    stays false as n grows.)"""
+    return n <= noise and p >= minpos and (p / (p + n) if p + n else 0.0) >= minacc \
+        and _score(ev, p, n, length) > best
+
+
+@njit(cache=True)
+def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, minpos,
+           minacc, best, budget):
+    """``count_hits`` and ``_decide`` in one pass that counts only what the verdict needs.
+
+    Rows come grouped by example, positives first (else status -2: use the two-step
+    path). A child's positives are counted; if they could make it worth keeping open its
+    negatives are counted too (a kept child's counts go on the open list), else only
+    until it can no longer be the best clause (with noise 0: its first negative). The
+    verdict is the one ``_decide`` gives on the full counts. Returns status (-1: an
+    UNKNOWN spec, n > 0: n ENGINE specs; nothing judged), the last new best (-1: none)
+    and its P, N, the children kept open with their scores and P, N, and the rows that
+    counted (as ``count_hits``).
+    """
+    empty = np.zeros(0, dtype=np.int64)
+    status = 0
+    for i in range(len(kids)):
+        if specs[kids[i], 0] == UNKNOWN:
+            return -1, -1, 0, 0, empty, np.zeros(0), empty, empty, empty
+        if specs[kids[i], 0] < 0:
+            status += 1
+    if len(sel) == 1 and sel[0] < 0:
+        rows = np.arange(m.shape[0])
+    else:
+        rows = sel.copy()
+    total = len(rows)
+    if pre[0] >= 0:
+        total = 0
+        for t in range(len(rows)):
+            r = rows[t]
+            if _holds(m, r, pre, data):
+                rows[total] = r
+                total += 1
+    if status:
+        return status, -1, 0, 0, empty, np.zeros(0), empty, empty, rows[:total]
+    after = np.empty(total, dtype=np.int64)
+    end = total
+    split = total      # the first row of a negative example
+    positive = False
+    for t in range(total - 1, -1, -1):
+        if t + 1 < total and m[rows[t + 1], 0] != m[rows[t], 0]:
+            end = t + 1
+        after[t] = end
+        if is_pos[m[rows[t], 0]]:
+            positive = True
+        elif positive:
+            return -2, -1, 0, 0, empty, np.zeros(0), empty, empty, rows[:total]
+        else:
+            split = t
+    n = min(len(kids), budget)
+    keep = np.empty(n, dtype=np.int64)
+    keep_p = np.empty(n, dtype=np.int64)
+    keep_n = np.empty(n, dtype=np.int64)
+    scores = np.empty(n)
+    top, top_p, top_n, kept = -1, 0, 0, 0
+    for i in range(n):
+        s = specs[kids[i]]
+        p = 0
+        t = 0
+        while t < split:
+            if _holds(m, rows[t], s, data):
+                p += 1
+                t = after[t]
+            else:
+                t += 1
+        opens = length < maxlen and p >= minpos and _score(ev, p, 0, length + 1) > best
+        if not opens and not _beats(ev, p, 0, length, noise, minpos, minacc, best):
+            continue            # neither the best nor kept open, whatever its negatives
+        q = 0
+        while t < total:
+            if _holds(m, rows[t], s, data):
+                q += 1
+                if not opens and not _beats(ev, p, q, length, noise, minpos, minacc, best):
+                    break
+                t = after[t]
+            else:
+                t += 1
+        if t < total:
+            continue            # stopped early: not the best, not kept open
+        if _beats(ev, p, q, length, noise, minpos, minacc, best):
+            top, top_p, top_n, best = i, p, q, _score(ev, p, q, length)
+        if opens and q > 0 and _score(ev, p, 0, length + 1) > best:
+            keep[kept], keep_p[kept], keep_n[kept] = i, p, q
+            scores[kept] = _score(ev, p, q, length)
+            kept += 1
+    return 0, top, top_p, top_n, keep[:kept], scores[:kept], keep_p[:kept], keep_n[:kept], \
+        rows[:total]
 
 
 @dataclass
@@ -260,21 +357,23 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
         if not kids:
             continue
         clen = length + 1
-        counts = tables.child_counts(body, children)
-        top, keep, scores = _decide(counts, *judge[:1], clen, *judge[1:], float(best.score),
-                                    settings.nodes - nodes)
+        rules = (*judge[:1], clen, *judge[1:], float(best.score), settings.nodes - nodes)
+        verdict = tables.judge(body, children, rules)
+        if verdict is None:
+            counts = tables.child_counts(body, children)
+            top, keep, scores = _decide(counts, *rules)
+            verdict = (top, *counts[max(top, 0)].tolist(), keep, scores[keep],
+                       counts[keep, 0], counts[keep, 1])
+        top, cp, cn, keep, scores, keep_p, keep_n = verdict
         if top >= 0:
-            cp, cn = counts[top].tolist()
             best = SearchResult(body + (kids[top],), cp, cn, score(ev, cp, cn, clen),
                                 nodes + top + 1)
-        if len(keep):
-            scores, pn = scores.tolist(), counts.tolist()
-            for i in keep.tolist():
-                k = kids[i]
-                heapq.heappush(heap, (-scores[i], clen, tie, body + (k,),
-                                      bound | outputs[k], *pn[i]))
-                tie += 1
-        nodes += len(scores)
+        for i, sc, kp, kn in zip(keep.tolist(), scores.tolist(), keep_p.tolist(),
+                                 keep_n.tolist(), strict=True):
+            k = kids[i]
+            heapq.heappush(heap, (-sc, clen, tie, body + (k,), bound | outputs[k], kp, kn))
+            tie += 1
+        nodes += min(len(kids), settings.nodes - nodes)
         if on_node is not None:
             on_node(nodes)
     best.nodes = nodes
@@ -395,6 +494,38 @@ class _TableCache:
             scope, given = self._scope(body, flags, uses)
             out[members] = self._score(body, flags, scope, given, children[members])
         return out
+
+    def judge(self, body: tuple[int, ...], children: np.ndarray, rules: tuple):
+        """``_judge``'s verdict on the children of ``body`` (``rules``: ``_decide``'s
+        arguments after the counts), or None where the children need exact counts first
+        (they are scored on more than one table, or a literal has no probe)."""
+        flags = self.deferrable(body)
+        uses = ()
+        if True in flags:
+            groups = self._groups(tuple([k for k, f in zip(body, flags, strict=True) if f]),
+                                  children)
+            if len(groups) > 1:
+                return None
+            uses = groups[0][0]
+        scope, given = self._scope(body, flags, uses)
+        specs = self.specs(scope)
+        sel, pre = ALL_ROWS, NO_CONDITION
+        if given is not None:
+            found = self.selected.get((body[-1], id(scope)))
+            if found is not None and found[0] is scope:
+                sel = found[1]
+            else:
+                pre = given
+        status, *verdict, rows = _judge(scope.m, self.is_pos, specs, children,
+                                        self.arena.data, pre, sel, *rules)
+        if status == -1:
+            for k in children.tolist():
+                self.spec(k, scope)
+            status, *verdict, rows = _judge(scope.m, self.is_pos, specs, children,
+                                            self.arena.data, pre, sel, *rules)
+        if pre is given and status != -1:
+            self._select(scope, body[-1], rows)
+        return verdict if status == 0 else None
 
     def _groups(self, deferred: tuple[int, ...], children: np.ndarray) -> list:
         """Children by the deferred literals whose outputs they read (in order of first
