@@ -381,3 +381,22 @@ def test_one_pass_verdict_is_the_verdict_of_the_full_counts():
     m = np.array([[0, 0, 0, 0], [1, 0, 0, 0]], dtype=np.int64)    # a negative row first
     assert _judge(m, np.array([False, True]), specs, kids, arena.data, NO_CONDITION,
                   ALL_ROWS, *rules)[0] == -2
+
+
+def test_join_by_key_offsets_is_the_join_by_bisection():
+    """A one-variable probe's solutions found by offset (``key_starts``) are the ones
+    bisection finds, in the same order, for values with, without and beyond any key."""
+    from objcat.ilp.probes import join_rows, key_starts
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        keys = np.sort(rng.integers(0, 30, size=rng.integers(0, 60)))
+        probe = Probe((Var("A"),), (Var("B"), Var("C")), keys,
+                      rng.integers(0, 99, size=(len(keys), 2)), True)
+        m = np.column_stack([np.sort(rng.integers(0, 5, size=40)),
+                             rng.integers(0, 40, size=40)]).astype(np.int64)
+        rows = Rows(m, (Var("A"),))
+        direct = join_rows(rows, probe, key_starts(keys))
+        assert direct.vars == (Var("A"), Var("B"), Var("C"))
+        assert np.array_equal(direct.m, join_rows(rows, probe).m)
+    assert key_starts(np.array([0, 10**6])) is None      # too sparse: bisection

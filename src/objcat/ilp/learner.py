@@ -39,6 +39,7 @@ from objcat.ilp.probes import (
     count_hits,
     first_rows,
     join_rows,
+    key_starts,
     make_probe,
     probe_spec,
     selected_rows,
@@ -406,6 +407,7 @@ class _TableCache:
         self.groups: dict = {}
         self.selected: dict[tuple[int, int], tuple[Rows, np.ndarray]] = {}
         self.selected_rows = 0
+        self.starts: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
@@ -469,7 +471,13 @@ class _TableCache:
             return Rows.of(self.kb.join(rows.table(), self.lits[k].literal))
         if not probe.free:
             return self.filter(rows, k)
-        joined = join_rows(rows, probe)
+        starts = None
+        if len(probe.bound) == 1:
+            found = self.starts.get(id(probe.keys))
+            if found is None or found[0] is not probe.keys:
+                found = self.starts[id(probe.keys)] = (probe.keys, key_starts(probe.keys))
+            starts = found[1]
+        joined = join_rows(rows, probe, starts)
         if not probe.distinct:
             first = first_rows(joined.m)
             if len(first) < len(joined):
@@ -498,15 +506,35 @@ class _TableCache:
     def judge(self, body: tuple[int, ...], children: np.ndarray, rules: tuple):
         """``_judge``'s verdict on the children of ``body`` (``rules``: ``_decide``'s
         arguments after the counts), or None where the children need exact counts first
-        (they are scored on more than one table, or a literal has no probe)."""
+        (a literal has no probe, or, scored on more than one table, a child is the new
+        best: the verdicts of the others depend on the order).
+
+        Children scored on different tables are judged per table against the same best
+        so far, which is exact as long as none of them beats it.
+        """
         flags = self.deferrable(body)
-        uses = ()
-        if True in flags:
-            groups = self._groups(tuple([k for k, f in zip(body, flags, strict=True) if f]),
-                                  children)
-            if len(groups) > 1:
+        if True not in flags:
+            return self._verdict(body, flags, (), children, rules)
+        groups = self._groups(tuple([k for k, f in zip(body, flags, strict=True) if f]),
+                              children)
+        if len(groups) == 1:
+            return self._verdict(body, flags, groups[0][0], children, rules)
+        parts = []
+        for uses, members in groups:
+            budget = int(np.searchsorted(members, rules[-1]))
+            verdict = self._verdict(body, flags, uses, children[members],
+                                    (*rules[:-1], budget))
+            if verdict is None or verdict[0] >= 0:
                 return None
-            uses = groups[0][0]
+            parts.append((members, verdict))
+        keep = np.concatenate([members[v[3]] for members, v in parts])
+        order = np.argsort(keep)
+        return (-1, 0, 0, keep[order],
+                *(np.concatenate([v[j] for _, v in parts])[order] for j in (4, 5, 6)))
+
+    def _verdict(self, body, flags, uses, children: np.ndarray, rules: tuple):
+        """``_judge`` on the table children reading ``uses`` are scored on (None: a
+        literal has no probe)."""
         scope, given = self._scope(body, flags, uses)
         specs = self.specs(scope)
         sel, pre = ALL_ROWS, NO_CONDITION

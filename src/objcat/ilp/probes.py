@@ -327,10 +327,25 @@ def hit_rows(rows: Rows, spec: list[int], arena: Arena) -> Rows:
                                            arena.data)), rows.vars)
 
 
-def join_rows(rows: Rows, probe: Probe) -> Rows:
-    """Every row extended by each solution's free variables (row order kept)."""
+def join_rows(rows: Rows, probe: Probe, starts: np.ndarray | None = None) -> Rows:
+    """Every row extended by each solution's free variables (row order kept).
+
+    ``starts``: ``key_starts(probe.keys)`` of a one-variable probe, to find a value's
+    solutions by index instead of by bisection (the same solutions in the same order).
+    """
     cols = np.array([rows.index[v] for v in probe.bound], dtype=np.int64)
+    if starts is not None:
+        return Rows(_join_direct(rows.m, cols[0], starts, probe.outs), rows.vars + probe.free)
     return Rows(_join(rows.m, cols, probe.keys, probe.outs), rows.vars + probe.free)
+
+
+def key_starts(keys: np.ndarray) -> np.ndarray | None:
+    """Sorted one-variable keys as offsets: value v's solutions are ``starts[v]`` to
+    ``starts[v + 1]`` (None when the values are too sparse for that)."""
+    top = int(keys[-1]) if len(keys) else 0
+    if top >= max(4096, 16 * len(keys)):
+        return None
+    return np.searchsorted(keys, np.arange(top + 2))
 
 
 @njit(cache=True, inline="always")
@@ -506,6 +521,30 @@ def _first_in_groups(m):
                     keep[start + order[t]] = True
         start = end
     return np.flatnonzero(keep)
+
+
+@njit(cache=True)
+def _join_direct(m, col, starts, outs):
+    n = len(starts) - 1
+    total = 0
+    for r in range(m.shape[0]):
+        v = m[r, col]
+        if 0 <= v < n:
+            total += starts[v + 1] - starts[v]
+    width = m.shape[1]
+    out = np.empty((total, width + outs.shape[1]), dtype=np.int64)
+    at = 0
+    for r in range(m.shape[0]):
+        v = m[r, col]
+        if not 0 <= v < n:
+            continue
+        for s in range(starts[v], starts[v + 1]):
+            for j in range(width):
+                out[at, j] = m[r, j]
+            for j in range(outs.shape[1]):
+                out[at, width + j] = outs[s, j]
+            at += 1
+    return out
 
 
 @njit(cache=True)
