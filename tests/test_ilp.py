@@ -317,12 +317,10 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
                     full = np.array(full, dtype=np.int64).reshape(-1, 2)
                     top, keep, scores = learner._decide(full, *rules)
                     expect = (top, *(full[top].tolist() if top >= 0 else []),
-                              keep.tolist(), scores[keep].tolist(), full[keep].tolist())
-                    top, p, n, keep, scores, kept_p, kept_n = verdict
-                    got = (top, *([p, n] if top >= 0 else []), keep.tolist(),
-                           scores.tolist(), np.c_[kept_p, kept_n].tolist())
-                    assert got == expect, (body, children)
-                    verdicts.append(len(keep))
+                              [(i, scores[i], *full[i]) for i in keep.tolist()])
+                    top, p, n, kept = verdict
+                    assert (top, *([p, n] if top >= 0 else []), kept) == expect, body
+                    verdicts.append(len(kept))
                 return verdict
 
             monkeypatch.setattr(learner._TableCache, "judge", checking)
@@ -370,10 +368,9 @@ def test_one_pass_verdict_is_the_verdict_of_the_full_counts():
         top, keep, scores = _decide(counts, *rules)
         status, *got = _judge(m, is_pos, specs, kids, arena.data, pre, ALL_ROWS, *rules)
         assert status == 0
-        got = got[:-1]
-        expect = [top, *(counts[top].tolist() if top >= 0 else got[1:3]), keep,
-                  scores[keep], counts[keep, 0], counts[keep, 1]]
-        assert [np.asarray(g).tolist() for g in got] == \
+        expect = [top, *(counts[top].tolist() if top >= 0 else got[1:3]),
+                  np.c_[keep, counts[keep]], scores[keep]]
+        assert [np.asarray(g).tolist() for g in got[:-1]] == \
             [np.asarray(e).tolist() for e in expect]
         kept += len(keep)
         pruned += int(np.sum(counts[:, 1] > rules[3]))

@@ -18,6 +18,7 @@ its optimistic score (all of its positives, no negatives) can beat the best so f
 
 from __future__ import annotations
 
+import bisect
 import heapq
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -220,14 +221,14 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
     until it can no longer be the best clause (with noise 0: its first negative). The
     verdict is the one ``_decide`` gives on the full counts. Returns status (-1: an
     UNKNOWN spec, n > 0: n ENGINE specs; nothing judged), the last new best (-1: none)
-    and its P, N, the children kept open with their scores and P, N, and the rows that
-    counted (as ``count_hits``).
+    and its P, N, the children kept open (rows: index, P, N) and their scores, and the
+    rows that counted (as ``count_hits``).
     """
     empty = np.zeros(0, dtype=np.int64)
     status = 0
     for i in range(len(kids)):
         if specs[kids[i], 0] == UNKNOWN:
-            return -1, -1, 0, 0, empty, np.zeros(0), empty, empty, empty
+            return -1, -1, 0, 0, np.zeros((0, 3), np.int64), np.zeros(0), empty
         if specs[kids[i], 0] < 0:
             status += 1
     if len(sel) == 1 and sel[0] < 0:
@@ -243,7 +244,7 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
                 rows[total] = r
                 total += 1
     if status:
-        return status, -1, 0, 0, empty, np.zeros(0), empty, empty, rows[:total]
+        return status, -1, 0, 0, np.zeros((0, 3), np.int64), np.zeros(0), rows[:total]
     after = np.empty(total, dtype=np.int64)
     end = total
     split = total      # the first row of a negative example
@@ -255,13 +256,11 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
         if is_pos[m[rows[t], 0]]:
             positive = True
         elif positive:
-            return -2, -1, 0, 0, empty, np.zeros(0), empty, empty, rows[:total]
+            return -2, -1, 0, 0, np.zeros((0, 3), np.int64), np.zeros(0), rows[:total]
         else:
             split = t
     n = min(len(kids), budget)
-    keep = np.empty(n, dtype=np.int64)
-    keep_p = np.empty(n, dtype=np.int64)
-    keep_n = np.empty(n, dtype=np.int64)
+    keep = np.empty((n, 3), dtype=np.int64)
     scores = np.empty(n)
     top, top_p, top_n, kept = -1, 0, 0, 0
     for i in range(n):
@@ -291,11 +290,10 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
         if _beats(ev, p, q, length, noise, minpos, minacc, best):
             top, top_p, top_n, best = i, p, q, _score(ev, p, q, length)
         if opens and q > 0 and _score(ev, p, 0, length + 1) > best:
-            keep[kept], keep_p[kept], keep_n[kept] = i, p, q
+            keep[kept, 0], keep[kept, 1], keep[kept, 2] = i, p, q
             scores[kept] = _score(ev, p, q, length)
             kept += 1
-    return 0, top, top_p, top_n, keep[:kept], scores[:kept], keep_p[:kept], keep_n[:kept], \
-        rows[:total]
+    return 0, top, top_p, top_n, keep[:kept], scores[:kept], rows[:total]
 
 
 @dataclass
@@ -363,14 +361,13 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
         if verdict is None:
             counts = tables.child_counts(body, children)
             top, keep, scores = _decide(counts, *rules)
-            verdict = (top, *counts[max(top, 0)].tolist(), keep, scores[keep],
-                       counts[keep, 0], counts[keep, 1])
-        top, cp, cn, keep, scores, keep_p, keep_n = verdict
+            pn, scores = counts.tolist(), scores.tolist()
+            verdict = (top, *pn[max(top, 0)], [(i, scores[i], *pn[i]) for i in keep.tolist()])
+        top, cp, cn, kept = verdict
         if top >= 0:
             best = SearchResult(body + (kids[top],), cp, cn, score(ev, cp, cn, clen),
                                 nodes + top + 1)
-        for i, sc, kp, kn in zip(keep.tolist(), scores.tolist(), keep_p.tolist(),
-                                 keep_n.tolist(), strict=True):
+        for i, sc, kp, kn in kept:
             k = kids[i]
             heapq.heappush(heap, (-sc, clen, tie, body + (k,), bound | outputs[k], kp, kn))
             tie += 1
@@ -408,6 +405,7 @@ class _TableCache:
         self.selected: dict[tuple[int, int], tuple[Rows, np.ndarray]] = {}
         self.selected_rows = 0
         self.starts: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
+        self.keeps: dict[tuple, frozenset] = {}     # per table: deferred literals' inputs
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
@@ -498,7 +496,7 @@ class _TableCache:
             return self._score(body, flags, scope, given, children)
         deferred = tuple([k for k, f in zip(body, flags, strict=True) if f])
         out = np.empty((len(children), 2), dtype=np.int64)
-        for uses, members in self._groups(deferred, children):
+        for uses, _, members in self._groups(deferred, children):
             scope, given = self._scope(body, flags, uses)
             out[members] = self._score(body, flags, scope, given, children[members])
         return out
@@ -518,19 +516,15 @@ class _TableCache:
         groups = self._groups(tuple([k for k, f in zip(body, flags, strict=True) if f]),
                               children)
         if len(groups) == 1:
-            return self._verdict(body, flags, groups[0][0], children, rules)
-        parts = []
-        for uses, members in groups:
-            budget = int(np.searchsorted(members, rules[-1]))
-            verdict = self._verdict(body, flags, uses, children[members],
-                                    (*rules[:-1], budget))
+            return self._verdict(body, flags, groups[0][0], groups[0][1], rules)
+        kept = []
+        for uses, members, positions in groups:
+            budget = bisect.bisect_left(positions, rules[-1])
+            verdict = self._verdict(body, flags, uses, members, (*rules[:-1], budget))
             if verdict is None or verdict[0] >= 0:
                 return None
-            parts.append((members, verdict))
-        keep = np.concatenate([members[v[3]] for members, v in parts])
-        order = np.argsort(keep)
-        return (-1, 0, 0, keep[order],
-                *(np.concatenate([v[j] for _, v in parts])[order] for j in (4, 5, 6)))
+            kept += [(positions[i], *rest) for i, *rest in verdict[3]]
+        return -1, 0, 0, sorted(kept)
 
     def _verdict(self, body, flags, uses, children: np.ndarray, rules: tuple):
         """``_judge`` on the table children reading ``uses`` are scored on (None: a
@@ -544,20 +538,23 @@ class _TableCache:
                 sel = found[1]
             else:
                 pre = given
-        status, *verdict, rows = _judge(scope.m, self.is_pos, specs, children,
-                                        self.arena.data, pre, sel, *rules)
+        status, top, p, n, keep, scores, rows = _judge(scope.m, self.is_pos, specs, children,
+                                                       self.arena.data, pre, sel, *rules)
         if status == -1:
             for k in children.tolist():
                 self.spec(k, scope)
-            status, *verdict, rows = _judge(scope.m, self.is_pos, specs, children,
-                                            self.arena.data, pre, sel, *rules)
+            status, top, p, n, keep, scores, rows = _judge(
+                scope.m, self.is_pos, specs, children, self.arena.data, pre, sel, *rules)
         if pre is given and status != -1:
             self._select(scope, body[-1], rows)
-        return verdict if status == 0 else None
+        if status:
+            return None
+        return top, p, n, [(i, sc, kp, kn) for (i, kp, kn), sc in
+                           zip(keep.tolist(), scores.tolist(), strict=True)] if len(keep) else []
 
     def _groups(self, deferred: tuple[int, ...], children: np.ndarray) -> list:
         """Children by the deferred literals whose outputs they read (in order of first
-        appearance), as (those literals, the children's positions)."""
+        appearance), as (those literals, the children, their positions)."""
         key = (deferred, children.tobytes())
         found = self.groups.get(key)
         if found is None:
@@ -566,7 +563,7 @@ class _TableCache:
                 used = self.uses[k]
                 uses = tuple(d for d in deferred if not self.outputs[d].isdisjoint(used))
                 groups.setdefault(uses, []).append(i)
-            found = self.groups[key] = [(u, np.array(m)) for u, m in groups.items()]
+            found = self.groups[key] = [(u, children[m], m) for u, m in groups.items()]
         return found
 
     def _score(self, body, flags, scope: Rows, given, children: np.ndarray) -> np.ndarray:
@@ -649,9 +646,11 @@ class _TableCache:
         cut = len(body)
         while (body[:cut], flags[:cut]) not in self.cache:
             cut -= 1
-        table = self.cache[(body[:cut], flags[:cut])]
-        keep = frozenset().union(*(self.lits[k].inputs for k, f in
-                                   zip(body[:cut], flags[:cut], strict=True) if f))
+        key = (body[:cut], flags[:cut])
+        table, keep = self.cache[key], self.keeps.get(key)
+        if keep is None:
+            keep = frozenset().union(*(self.lits[k].inputs for k, f in
+                                       zip(*key, strict=True) if f))
         for j in range(cut, len(body)):
             k = body[j]
             if flags[j]:      # its inputs must survive projection until it is joined
@@ -659,7 +658,9 @@ class _TableCache:
                 keep = keep | self.lits[k].inputs
             else:
                 table = self.join(table, k).project(self.need[k + 1] | keep)
-            self._put((body[:j + 1], flags[:j + 1]), table)
+            key = (body[:j + 1], flags[:j + 1])
+            self._put(key, table)
+            self.keeps[key] = keep
         return table
 
     def _put(self, key: tuple, table: Rows) -> None:
