@@ -458,9 +458,9 @@ class _TableCache:
         spec = self.spec(k, rows)
         if spec is None:
             return rows.take(self.kb.exists(rows.table(), self.lits[k].literal))
-        selected = selected_rows(rows.m, spec, self.arena.data)
+        selected, m = selected_rows(rows.m, spec, self.arena.data)
         self._select(rows, k, selected)
-        return Rows(take(rows.m, selected), rows.vars)
+        return Rows(m, rows.vars)
 
     def join(self, rows: Rows, k: int) -> Rows:
         """Every row extended by each solution of literal k."""

@@ -323,8 +323,8 @@ def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.nd
 
 def hit_rows(rows: Rows, spec: list[int], arena: Arena) -> Rows:
     """The rows for which a probe (``probe_spec``) holds, in order."""
-    return Rows(take(rows.m, selected_rows(rows.m, np.asarray(spec, dtype=np.int64),
-                                           arena.data)), rows.vars)
+    return Rows(selected_rows(rows.m, np.asarray(spec, dtype=np.int64), arena.data)[1],
+                rows.vars)
 
 
 def join_rows(rows: Rows, probe: Probe, starts: np.ndarray | None = None) -> Rows:
@@ -472,14 +472,18 @@ def _take(m, rows, cols):
 
 @njit(cache=True)
 def selected_rows(m, spec, data):
-    """The indices of the rows of m for which the probe holds, in order."""
+    """The indices of the rows of m for which the probe holds, in order, and those rows."""
     keep = np.empty(m.shape[0], dtype=np.int64)
     total = 0
     for r in range(m.shape[0]):
         if _holds(m, r, spec, data):
             keep[total] = r
             total += 1
-    return keep[:total]
+    out = np.empty((total, m.shape[1]), dtype=m.dtype)
+    for t in range(total):
+        for j in range(m.shape[1]):
+            out[t, j] = m[keep[t], j]
+    return keep[:total], out
 
 
 @njit(cache=True)
