@@ -309,11 +309,13 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
            settings: Settings, on_node: Callable[[int], None] | None = None) -> SearchResult:
     """Best-first branch-and-bound over clauses from ``bottom``, scored on ``examples``.
 
-    All children of a node are scored in one compiled pass over its binding table (an
-    existence test per child, no rows built, see ``objcat.ilp.probes``) and judged in
-    another (``_decide``); a child's own table is built only if it is taken from the
-    open list, from the longest cached prefix of its body. Sets of variables are bit
-    masks here. ``on_node`` gets the number of nodes after each expansion.
+    All children of a node are scored and judged in one compiled pass over its binding
+    table (``_judge``: an existence test per child, no rows built, see
+    ``objcat.ilp.probes``; a child's examples are counted only as far as the verdict
+    needs; where that pass cannot be used, full counts and ``_decide``); a child's own
+    table is built only if it is taken from the open list, from the longest cached
+    prefix of its body. Sets of variables are bit masks here. ``on_node`` gets the
+    number of nodes after each expansion.
     """
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
