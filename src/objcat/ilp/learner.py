@@ -23,23 +23,33 @@ its optimistic score (all of its positives, no negatives) can beat the best so f
 
 from __future__ import annotations
 
+import bisect
 import heapq
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from objcat.ilp.engine import KnowledgeBase, Table
 from objcat.ilp.probes import (
+    ALL_ROWS,
+    ENGINE,
+    NO_CONDITION,
+    SPEC_WIDTH,
+    UNKNOWN,
     Arena,
     Probe,
     Rows,
-    child_counts,
+    _holds,
+    count_hits,
     first_rows,
-    hit_rows,
     join_rows,
+    key_starts,
     make_probe,
     probe_spec,
+    selected_rows,
+    take,
 )
 from objcat.ilp.problem import Mode, Problem, Settings
 from objcat.ilp.terms import Struct, Var
@@ -141,6 +151,9 @@ def _combinations(pools) -> list[tuple]:
     return out
 
 
+EVALFNS = {"coverage": 0, "compression": 1, "accuracy": 2}    # anything else: laplace
+
+
 def score(evalfn: str, p: int, n: int, length: int) -> float:
     """ALEPH's evalfn of a clause covering p positives and n negatives, length literals."""
     if evalfn == "coverage":
@@ -152,9 +165,140 @@ def score(evalfn: str, p: int, n: int, length: int) -> float:
     return (p + 1) / (p + n + 2)
 
 
+@njit(cache=True, inline="always")
+def _score(ev, p, n, length):
+    """``score`` with the evalfn as its code in EVALFNS (3: laplace), as a float."""
+    if ev == 0:
+        return float(p - n)
+    if ev == 1:
+        return float(p - n - length + 1)
+    if ev == 2:
+        return p / (p + n) if p + n else 0.0
+    return (p + 1) / (p + n + 2)
+
+
 def acceptable(settings: Settings, p: int, n: int) -> bool:
     return (n <= settings.noise and p >= settings.minpos
             and (p / (p + n) if p + n else 0.0) >= settings.minacc)
+
+
+@njit(cache=True)
+def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget):
+    """The search's verdict on a node's children (``counts``: their P, N), in order.
+
+    Child i (of the first ``budget``) becomes the best clause when it is acceptable and
+    beats ``best``, and is kept open when it may still be refined into a better one than
+    the best so far. Returns the index of the last new best (-1: none), the children kept
+    open, and every child's score.
+    """
+    top = -1
+    keep = np.empty(min(len(counts), budget), dtype=np.int64)
+    kept = 0
+    scores = np.empty(len(keep))
+    for i in range(len(keep)):
+        p, n = counts[i, 0], counts[i, 1]
+        s = _score(ev, p, n, length)
+        scores[i] = s
+        if _beats(ev, p, n, length, noise, minpos, minacc, best):
+            top, best = i, s
+        if length < maxlen and n > 0 and p >= minpos and _score(ev, p, 0, length + 1) > best:
+            keep[kept] = i
+            kept += 1
+    return top, keep[:kept], scores
+
+
+@njit(cache=True, inline="always")
+def _beats(ev, p, n, length, noise, minpos, minacc, best):
+    """Is a clause covering (p, n) acceptable and better than ``best``? (Once false, it
+    stays false as n grows.)"""
+    return n <= noise and p >= minpos and (p / (p + n) if p + n else 0.0) >= minacc \
+        and _score(ev, p, n, length) > best
+
+
+@njit(cache=True)
+def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, minpos,
+           minacc, best, budget):
+    """``count_hits`` and ``_decide`` in one pass that counts only what the verdict needs.
+
+    Rows come grouped by example, positives first (else status -2: use the two-step
+    path). A child's positives are counted; if they could make it worth keeping open its
+    negatives are counted too (a kept child's counts go on the open list), else only
+    until it can no longer be the best clause (with noise 0: its first negative). The
+    verdict is the one ``_decide`` gives on the full counts. Returns status (-1: an
+    UNKNOWN spec, n > 0: n ENGINE specs; nothing judged), the last new best (-1: none)
+    and its P, N, the children kept open (rows: index, P, N) and their scores, and the
+    rows that counted (as ``count_hits``).
+    """
+    empty = np.zeros(0, dtype=np.int64)
+    status = 0
+    for i in range(len(kids)):
+        if specs[kids[i], 0] == UNKNOWN:
+            return -1, -1, 0, 0, np.zeros((0, 3), np.int64), np.zeros(0), empty
+        if specs[kids[i], 0] < 0:
+            status += 1
+    if len(sel) == 1 and sel[0] < 0:
+        rows = np.arange(m.shape[0])
+    else:
+        rows = sel.copy()
+    total = len(rows)
+    if pre[0] >= 0:
+        total = 0
+        for t in range(len(rows)):
+            r = rows[t]
+            if _holds(m, r, pre, data):
+                rows[total] = r
+                total += 1
+    if status:
+        return status, -1, 0, 0, np.zeros((0, 3), np.int64), np.zeros(0), rows[:total]
+    after = np.empty(total, dtype=np.int64)
+    end = total
+    split = total      # the first row of a negative example
+    positive = False
+    for t in range(total - 1, -1, -1):
+        if t + 1 < total and m[rows[t + 1], 0] != m[rows[t], 0]:
+            end = t + 1
+        after[t] = end
+        if is_pos[m[rows[t], 0]]:
+            positive = True
+        elif positive:
+            return -2, -1, 0, 0, np.zeros((0, 3), np.int64), np.zeros(0), rows[:total]
+        else:
+            split = t
+    n = min(len(kids), budget)
+    keep = np.empty((n, 3), dtype=np.int64)
+    scores = np.empty(n)
+    top, top_p, top_n, kept = -1, 0, 0, 0
+    for i in range(n):
+        s = specs[kids[i]]
+        p = 0
+        t = 0
+        while t < split:
+            if _holds(m, rows[t], s, data):
+                p += 1
+                t = after[t]
+            else:
+                t += 1
+        opens = length < maxlen and p >= minpos and _score(ev, p, 0, length + 1) > best
+        if not opens and not _beats(ev, p, 0, length, noise, minpos, minacc, best):
+            continue            # neither the best nor kept open, whatever its negatives
+        q = 0
+        while t < total:
+            if _holds(m, rows[t], s, data):
+                q += 1
+                if not opens and not _beats(ev, p, q, length, noise, minpos, minacc, best):
+                    break
+                t = after[t]
+            else:
+                t += 1
+        if t < total:
+            continue            # stopped early: not the best, not kept open
+        if _beats(ev, p, q, length, noise, minpos, minacc, best):
+            top, top_p, top_n, best = i, p, q, _score(ev, p, q, length)
+        if opens and q > 0 and _score(ev, p, 0, length + 1) > best:
+            keep[kept, 0], keep[kept, 1], keep[kept, 2] = i, p, q
+            scores[kept] = _score(ev, p, q, length)
+            kept += 1
+    return 0, top, top_p, top_n, keep[:kept], scores[:kept], rows[:total]
 
 
 @dataclass
@@ -168,22 +312,32 @@ class SearchResult:
 
 def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.ndarray,
            settings: Settings, on_node: Callable[[int], None] | None = None) -> SearchResult:
-    """Best-first branch-and-bound over clauses from ``bottom``, scored on ``examples``.
+    """Branch-and-bound over clauses from ``bottom`` in ALEPH's open-list order
+    (``settings.search``, see the module docstring), scored on ``examples``.
 
-    All children of a node are scored in one compiled pass over its binding table (an
-    existence test per child, no rows built, see ``objcat.ilp.probes``); a child's own
+    All children of a node are scored and judged in one compiled pass over its binding
+    table (``_judge``: an existence test per child, no rows built, see
+    ``objcat.ilp.probes``; a child's examples are counted only as far as the verdict
+    needs; where that pass cannot be used, full counts and ``_decide``); a child's own
     table is built only if it is taken from the open list, from the longest cached
-    prefix of its body.
+    prefix of its body. Sets of variables are bit masks here. ``on_node`` gets the
+    number of nodes after each expansion.
     """
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
     lits = bottom.literals
-    inputs = [lit.inputs for lit in lits]
     n_ex = len(examples)
     is_pos = np.ascontiguousarray(is_pos, dtype=np.bool_)
 
     root = Rows.of(kb.head_table(bottom.head, examples).project(need[0]))
     tables = _TableCache(kb, root, lits, need, is_pos)
+    bits: dict[Var, int] = {}
+
+    def mask(variables) -> int:
+        return sum(bits.setdefault(v, 1 << len(bits)) for v in variables)
+
+    inputs = [mask(lit.inputs) for lit in lits]
+    outputs = [mask(lit.outputs) for lit in lits]
     best = SearchResult(None, 1, 0, score(ev, 1, 0, 1), 0)
     hit = np.zeros(n_ex, dtype=bool)
     hit[root.m[:, 0]] = True
@@ -196,32 +350,43 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     def key(value: float, length: int) -> tuple:
         return (length, -value) if settings.search == "bf" else (-value, length)
 
-    heap = [(*key(score(ev, p, n, 1), 1), 0, 1, (), frozenset(root.vars), p, n)]
+    heap = [(*key(score(ev, p, n, 1), 1), 0, 1, (), mask(root.vars), p, n)]
     tie = 1
+    judge = (EVALFNS.get(ev, 3), maxlen, float(settings.noise), int(settings.minpos),
+             float(settings.minacc))
+    refinements: dict[tuple[int, int], tuple[np.ndarray, list[int]]] = {}
     while heap and nodes < settings.nodes:
         *_, length, body, bound, p, n = heapq.heappop(heap)
         if score(ev, p, 0, length + 1) <= best.score or n == 0 or p < settings.minpos:
             continue
         start = body[-1] + 1 if body else 0
-        children = [k for k in range(start, len(lits)) if inputs[k] <= bound]
-        if not children:
+        found = refinements.get((start, bound))
+        if found is None:
+            kids = [k for k in range(start, len(lits)) if not inputs[k] & ~bound]
+            found = refinements[(start, bound)] = (np.array(kids, dtype=np.int64), kids)
+        children, kids = found
+        if not kids:
             continue
         clen = length + 1
-        for k, (cp, cn) in zip(children, tables.child_counts(body, children), strict=True):
-            nodes += 1
-            cbody = body + (k,)
-            cscore = score(ev, cp, cn, clen)
-            if acceptable(settings, cp, cn) and cscore > best.score:
-                best = SearchResult(cbody, cp, cn, cscore, nodes)
-            if on_node is not None:
-                on_node(nodes)
-            if clen < maxlen and cn > 0 and cp >= settings.minpos \
-                    and score(ev, cp, 0, clen + 1) > best.score:
-                heapq.heappush(heap, (*key(cscore, clen), tie, clen, cbody,
-                                      bound | lits[k].outputs, cp, cn))
-                tie += 1
-            if nodes >= settings.nodes:
-                break
+        rules = (*judge[:1], clen, *judge[1:], float(best.score), settings.nodes - nodes)
+        verdict = tables.judge(body, children, rules)
+        if verdict is None:
+            counts = tables.child_counts(body, children)
+            top, keep, scores = _decide(counts, *rules)
+            pn, scores = counts.tolist(), scores.tolist()
+            verdict = (top, *pn[max(top, 0)], [(i, scores[i], *pn[i]) for i in keep.tolist()])
+        top, cp, cn, kept = verdict
+        if top >= 0:
+            best = SearchResult(body + (kids[top],), cp, cn, score(ev, cp, cn, clen),
+                                nodes + top + 1)
+        for i, sc, kp, kn in kept:
+            k = kids[i]
+            heapq.heappush(heap, (*key(sc, clen), tie, clen, body + (k,), bound | outputs[k],
+                                  kp, kn))
+            tie += 1
+        nodes += min(len(kids), settings.nodes - nodes)
+        if on_node is not None:
+            on_node(nodes)
     best.nodes = nodes
     return best
 
@@ -247,8 +412,13 @@ class _TableCache:
         self.uses = [lit.inputs | lit.outputs for lit in lits]
         self.outputs = [lit.outputs for lit in lits]
         self.layouts: dict[tuple, int] = {}
-        self.fixed_specs: dict[tuple[int, int], list[int]] = {}
+        self.templates: list[np.ndarray] = []     # per column layout: the fixed specs known
         self.flags: dict = {}
+        self.groups: dict = {}
+        self.selected: dict[tuple[int, int], tuple[Rows, np.ndarray]] = {}
+        self.selected_rows = 0
+        self.starts: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
+        self.keeps: dict[tuple, frozenset] = {}     # per table: deferred literals' inputs
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
@@ -260,31 +430,50 @@ class _TableCache:
                 self.probes[(k, bound)] = found
         return found
 
-    def spec(self, k: int, rows: Rows) -> list[int] | None:
+    def spec(self, k: int, rows: Rows) -> np.ndarray | None:
         """Literal k's probe over ``rows`` as the kernels read it (None: use the engine).
 
         Kept per table (its values are fixed, so the answers a built-in computed for them
-        stay valid), and for ground facts per column layout, shared by all tables.
+        stay valid; the rows of ``rows.specs``), and for ground facts per column layout,
+        shared by all tables.
         """
-        found = rows.specs.get(k, False)
-        if found is False:
+        found = self.specs(rows)[k]
+        if found[0] == UNKNOWN:
+            fixed = self.templates[rows.layout][k]
+            if fixed[0] != UNKNOWN:
+                found[:] = fixed
+            else:
+                probe = self.probe(k, rows)
+                if probe is None:
+                    found[0] = ENGINE
+                else:
+                    found[:] = probe_spec(rows, probe, self.arena)
+                    if probe.fixed:
+                        fixed[:] = found
+        return None if found[0] == ENGINE else found
+
+    def specs(self, rows: Rows) -> np.ndarray:
+        """The spec rows of ``rows`` (UNKNOWN where not asked for yet)."""
+        if rows.specs is None:
             if rows.layout < 0:
                 rows.layout = self.layouts.setdefault(rows.vars, len(self.layouts))
-            found = self.fixed_specs.get((k, rows.layout), False)
-            if found is False:
-                probe = self.probe(k, rows)
-                found = None if probe is None else probe_spec(rows, probe, self.arena)
-                if probe is not None and probe.fixed:
-                    self.fixed_specs[(k, rows.layout)] = found
-            rows.specs[k] = found
-        return found
+                if rows.layout == len(self.templates):
+                    self.templates.append(np.full((len(self.lits), SPEC_WIDTH), UNKNOWN,
+                                                  dtype=np.int64))
+            rows.specs = self.templates[rows.layout].copy()
+        return rows.specs
 
     def filter(self, rows: Rows, k: int) -> Rows:
         """The rows for which literal k has a solution (its free variables not added)."""
+        found = self.selected.get((k, id(rows)))
+        if found is not None and found[0] is rows:
+            return Rows(take(rows.m, found[1]), rows.vars)
         spec = self.spec(k, rows)
         if spec is None:
             return rows.take(self.kb.exists(rows.table(), self.lits[k].literal))
-        return hit_rows(rows, spec, self.arena)
+        selected, m = selected_rows(rows.m, spec, self.arena.data)
+        self._select(rows, k, selected)
+        return Rows(m, rows.vars)
 
     def join(self, rows: Rows, k: int) -> Rows:
         """Every row extended by each solution of literal k."""
@@ -293,14 +482,20 @@ class _TableCache:
             return Rows.of(self.kb.join(rows.table(), self.lits[k].literal))
         if not probe.free:
             return self.filter(rows, k)
-        joined = join_rows(rows, probe)
+        starts = None
+        if len(probe.bound) == 1:
+            found = self.starts.get(id(probe.keys))
+            if found is None or found[0] is not probe.keys:
+                found = self.starts[id(probe.keys)] = (probe.keys, key_starts(probe.keys))
+            starts = found[1]
+        joined = join_rows(rows, probe, starts)
         if not probe.distinct:
             first = first_rows(joined.m)
             if len(first) < len(joined):
-                joined = Rows(joined.m[first], joined.vars)
+                joined = Rows(take(joined.m, first), joined.vars)
         return joined
 
-    def child_counts(self, body: tuple[int, ...], children: list[int]) -> list:
+    def child_counts(self, body: tuple[int, ...], children: np.ndarray) -> np.ndarray:
         """(P, N) of ``body`` plus each child literal, in the order of ``children``.
 
         Children that read no deferred literal's outputs are scored on the table of the
@@ -309,35 +504,122 @@ class _TableCache:
         node's own table is built only when one of its children is expanded.
         """
         flags = self.deferrable(body)
-        deferred = [k for k, f in zip(body, flags, strict=True) if f]
-        if not deferred:
-            scopes = {(): range(len(children))}
-        else:
-            scopes: dict[tuple, list[int]] = {}
-            for i, k in enumerate(children):
-                used = self.uses[k]
-                uses = tuple(d for d in deferred if not self.outputs[d].isdisjoint(used))
-                scopes.setdefault(uses, []).append(i)
-        out = [None] * len(children)
-        for uses, members in scopes.items():
+        if True not in flags:
+            scope, given = self._scope(body, flags, ())
+            return self._score(body, flags, scope, given, children)
+        deferred = tuple([k for k, f in zip(body, flags, strict=True) if f])
+        out = np.empty((len(children), 2), dtype=np.int64)
+        for uses, _, members in self._groups(deferred, children):
             scope, given = self._scope(body, flags, uses)
-            specs = [self.spec(children[i], scope) for i in members]
-            if given is not None and None in specs:    # rare: use the node's own table
-                scope, given = self.table(body, flags), None
-                specs = [self.spec(children[i], scope) for i in members]
-            fast = [(i, p) for i, p in zip(members, specs, strict=True) if p is not None]
-            for i, spec in zip(members, specs, strict=True):
-                if spec is None:
-                    hit = self.kb.exists(scope.table(), self.lits[children[i]].literal)
-                    out[i] = self._counts(scope.m[hit, 0])
-            if fast:
-                counts = child_counts(scope, [p for _, p in fast], self.arena, self.is_pos,
-                                      given)
-                for (i, _), c in zip(fast, counts.tolist(), strict=True):
-                    out[i] = c
+            out[members] = self._score(body, flags, scope, given, children[members])
         return out
 
-    def _scope(self, body, flags, uses) -> tuple[Rows, list[int] | None]:
+    def judge(self, body: tuple[int, ...], children: np.ndarray, rules: tuple):
+        """``_judge``'s verdict on the children of ``body`` (``rules``: ``_decide``'s
+        arguments after the counts), or None where the children need exact counts first
+        (a literal has no probe, or, scored on more than one table, a child is the new
+        best: the verdicts of the others depend on the order).
+
+        Children scored on different tables are judged per table against the same best
+        so far, which is exact as long as none of them beats it.
+        """
+        flags = self.deferrable(body)
+        if True not in flags:
+            return self._verdict(body, flags, (), children, rules)
+        groups = self._groups(tuple([k for k, f in zip(body, flags, strict=True) if f]),
+                              children)
+        if len(groups) == 1:
+            return self._verdict(body, flags, groups[0][0], groups[0][1], rules)
+        kept = []
+        for uses, members, positions in groups:
+            budget = bisect.bisect_left(positions, rules[-1])
+            verdict = self._verdict(body, flags, uses, members, (*rules[:-1], budget))
+            if verdict is None or verdict[0] >= 0:
+                return None
+            kept += [(positions[i], *rest) for i, *rest in verdict[3]]
+        return -1, 0, 0, sorted(kept)
+
+    def _verdict(self, body, flags, uses, children: np.ndarray, rules: tuple):
+        """``_judge`` on the table children reading ``uses`` are scored on (None: a
+        literal has no probe)."""
+        scope, given = self._scope(body, flags, uses)
+        specs = self.specs(scope)
+        sel, pre = ALL_ROWS, NO_CONDITION
+        if given is not None:
+            found = self.selected.get((body[-1], id(scope)))
+            if found is not None and found[0] is scope:
+                sel = found[1]
+            else:
+                pre = given
+        status, top, p, n, keep, scores, rows = _judge(scope.m, self.is_pos, specs, children,
+                                                       self.arena.data, pre, sel, *rules)
+        if status == -1:
+            for k in children.tolist():
+                self.spec(k, scope)
+            status, top, p, n, keep, scores, rows = _judge(
+                scope.m, self.is_pos, specs, children, self.arena.data, pre, sel, *rules)
+        if pre is given and status != -1:
+            self._select(scope, body[-1], rows)
+        if status:
+            return None
+        return top, p, n, [(i, sc, kp, kn) for (i, kp, kn), sc in
+                           zip(keep.tolist(), scores.tolist(), strict=True)] if len(keep) else []
+
+    def _groups(self, deferred: tuple[int, ...], children: np.ndarray) -> list:
+        """Children by the deferred literals whose outputs they read (in order of first
+        appearance), as (those literals, the children, their positions)."""
+        key = (deferred, children.tobytes())
+        found = self.groups.get(key)
+        if found is None:
+            groups: dict[tuple, list[int]] = {}
+            for i, k in enumerate(children.tolist()):
+                used = self.uses[k]
+                uses = tuple(d for d in deferred if not self.outputs[d].isdisjoint(used))
+                groups.setdefault(uses, []).append(i)
+            found = self.groups[key] = [(u, children[m], m) for u, m in groups.items()]
+        return found
+
+    def _score(self, body, flags, scope: Rows, given, children: np.ndarray) -> np.ndarray:
+        """(P, N) of each child on ``scope`` (rows where ``given`` holds), probes first."""
+        specs = self.specs(scope)
+        sel, pre = ALL_ROWS, NO_CONDITION
+        if given is not None:
+            found = self.selected.get((body[-1], id(scope)))
+            if found is not None and found[0] is scope:
+                sel = found[1]
+            else:
+                pre = given
+        counts, status, rows = count_hits(scope.m, self.is_pos, specs, children,
+                                          self.arena.data, pre, sel)
+        if status < 0:
+            kids = children.tolist()
+            engine = [i for i, k in enumerate(kids) if self.spec(k, scope) is None]
+            if engine and given is not None:    # rare: use the node's own table
+                return self._score(body, flags, self.table(body, flags), None, children)
+            counts, status, rows = count_hits(scope.m, self.is_pos, specs, children,
+                                              self.arena.data, pre, sel)
+        if pre is given:
+            self._select(scope, body[-1], rows)
+        if status:
+            for i in np.flatnonzero(counts[:, 0] < 0).tolist():
+                hit = self.kb.exists(scope.table(), self.lits[int(children[i])].literal)
+                counts[i] = self._counts(scope.m[hit, 0])
+        return counts
+
+    def _select(self, rows: Rows, k: int, selected: np.ndarray) -> None:
+        """Keep the rows of ``rows`` literal k holds for (bounded), for ``filter``: the
+        children of a node are scored on its parent's table with its last literal as the
+        row condition, so when one of them is expanded, the node's own table is those rows.
+        """
+        while self.selected_rows + len(selected) > self.max_rows // 2 and self.selected:
+            self.selected_rows -= len(self.selected.pop(next(iter(self.selected)))[1])
+        old = self.selected.pop((k, id(rows)), None)
+        if old is not None:
+            self.selected_rows -= len(old[1])
+        self.selected[(k, id(rows))] = (rows, selected)
+        self.selected_rows += len(selected)
+
+    def _scope(self, body, flags, uses) -> tuple[Rows, np.ndarray | None]:
         """The table children reading ``uses`` are scored on, and a row condition."""
         if not uses and body:
             prefix = self.table(body[:-1], flags[:-1])
@@ -361,11 +643,12 @@ class _TableCache:
         if found is None:
             if not body:
                 return ()
+            parent = self.flags.get(body[:-1]) or self.deferrable(body[:-1])
             k = body[-1]
-            used = self.uses[k]
-            found = tuple(f and self.outputs[j].isdisjoint(used) for j, f in
-                          zip(body[:-1], self.deferrable(body[:-1]), strict=True))
-            found = self.flags[body] = found + (bool(self.outputs[k]),)
+            used, outputs = self.uses[k], self.outputs
+            found = self.flags[body] = tuple([
+                f and outputs[j].isdisjoint(used) for j, f in zip(body, parent, strict=False)
+            ]) + (bool(outputs[k]),)
         return found
 
     def table(self, body: tuple[int, ...], flags: tuple[bool, ...]) -> Rows:
@@ -376,9 +659,11 @@ class _TableCache:
         cut = len(body)
         while (body[:cut], flags[:cut]) not in self.cache:
             cut -= 1
-        table = self.cache[(body[:cut], flags[:cut])]
-        keep = frozenset().union(*(self.lits[k].inputs for k, f in
-                                   zip(body[:cut], flags[:cut], strict=True) if f))
+        key = (body[:cut], flags[:cut])
+        table, keep = self.cache[key], self.keeps.get(key)
+        if keep is None:
+            keep = frozenset().union(*(self.lits[k].inputs for k, f in
+                                       zip(*key, strict=True) if f))
         for j in range(cut, len(body)):
             k = body[j]
             if flags[j]:      # its inputs must survive projection until it is joined
@@ -386,7 +671,9 @@ class _TableCache:
                 keep = keep | self.lits[k].inputs
             else:
                 table = self.join(table, k).project(self.need[k + 1] | keep)
-            self._put((body[:j + 1], flags[:j + 1]), table)
+            key = (body[:j + 1], flags[:j + 1])
+            self._put(key, table)
+            self.keeps[key] = keep
         return table
 
     def _put(self, key: tuple, table: Rows) -> None:
@@ -423,13 +710,15 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
         first = int(np.flatnonzero(remaining)[0])
         bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
         active = np.r_[remaining, np.ones(len(neg), bool)]
-        done, left = total_nodes, int(remaining.sum())
+        done, left, shown = total_nodes, int(remaining.sum()), [0]
 
-        def report(n, done=done, left=left):
-            if on_event is not None and n % 200 == 0:
+        def report(n, done=done, left=left, shown=shown):
+            if n // 200 > shown[0]:       # about every 200 nodes
+                shown[0] = n // 200
                 on_event(InduceEvent(len(rules), left, len(pos), done + n))
 
-        found = search(kb, bottom, everything[active], is_pos[active], settings, report)
+        found = search(kb, bottom, everything[active], is_pos[active], settings,
+                       report if on_event is not None else None)
         total_nodes += found.nodes
         if found.body is None:
             head, body = problem.positives[first], ()

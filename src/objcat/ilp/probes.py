@@ -36,12 +36,13 @@ class Rows:
     m: np.ndarray
     vars: tuple[Var, ...]
     index: dict = field(init=False, repr=False, compare=False)
-    specs: dict = field(init=False, repr=False, compare=False)   # the search's, per literal
+    # the search's: one probe_spec row per bottom literal (UNKNOWN / ENGINE in column 0)
+    specs: np.ndarray | None = field(init=False, repr=False, compare=False)
     layout: int = field(init=False, repr=False, compare=False)  # the search's id of vars
 
     def __post_init__(self):
         self.index = {v: 1 + j for j, v in enumerate(self.vars)}
-        self.specs = {}
+        self.specs = None
         self.layout = -1
 
     def __len__(self) -> int:
@@ -70,12 +71,12 @@ class Rows:
         names = tuple(v for v in self.vars if v in keep)
         if names == self.vars:
             return self
-        m = self.m[:, [0] + [self.column(v) for v in names]]
+        m = take(self.m, None, np.array([0] + [self.column(v) for v in names]))
         if len(m) > 1:
             first = first_rows(m)
             if len(first) < len(m):
-                m = m[first]
-        return Rows(np.ascontiguousarray(m), names)
+                m = take(m, first)
+        return Rows(m, names)
 
 
 def first_rows(m: np.ndarray) -> np.ndarray:
@@ -335,6 +336,12 @@ def probe_spec(rows: Rows, probe: Probe, arena: Arena) -> list[int]:
     return [start, stop, layout, len(cols), *cols] + [0] * (MAX_KEY_VARS - len(cols))
 
 
+UNKNOWN, ENGINE = -1, -2     # a spec row not computed yet / a literal only the engine answers
+SPEC_WIDTH = 4 + MAX_KEY_VARS
+NO_CONDITION = np.full(SPEC_WIDTH, -1, dtype=np.int64)
+ALL_ROWS = np.full(1, -1, dtype=np.int64)
+
+
 def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.ndarray,
                  given: list[int] | None = None) -> np.ndarray:
     """(positives, negatives) covered by each probe (``probe_spec``) added to ``rows``.
@@ -342,20 +349,37 @@ def child_counts(rows: Rows, specs: list[list[int]], arena: Arena, is_pos: np.nd
     ``given``: only rows for which this probe holds count (the node's own last literal,
     so the node's table need not be built to score its children).
     """
-    pre = given if given is not None else [-1] * (4 + MAX_KEY_VARS)
-    return _count_hits(rows.m, is_pos, np.array(specs, dtype=np.int64), arena.data,
-                       np.array(pre, dtype=np.int64))
+    pre = NO_CONDITION if given is None else np.asarray(given, dtype=np.int64)
+    specs = np.array(specs, dtype=np.int64).reshape(-1, SPEC_WIDTH)
+    return count_hits(rows.m, is_pos, specs, np.arange(len(specs)), arena.data, pre,
+                      ALL_ROWS)[0]
 
 
 def hit_rows(rows: Rows, spec: list[int], arena: Arena) -> Rows:
     """The rows for which a probe (``probe_spec``) holds, in order."""
-    return Rows(_filter(rows.m, np.array(spec, dtype=np.int64), arena.data), rows.vars)
+    return Rows(selected_rows(rows.m, np.asarray(spec, dtype=np.int64), arena.data)[1],
+                rows.vars)
 
 
-def join_rows(rows: Rows, probe: Probe) -> Rows:
-    """Every row extended by each solution's free variables (row order kept)."""
+def join_rows(rows: Rows, probe: Probe, starts: np.ndarray | None = None) -> Rows:
+    """Every row extended by each solution's free variables (row order kept).
+
+    ``starts``: ``key_starts(probe.keys)`` of a one-variable probe, to find a value's
+    solutions by index instead of by bisection (the same solutions in the same order).
+    """
     cols = np.array([rows.index[v] for v in probe.bound], dtype=np.int64)
+    if starts is not None:
+        return Rows(_join_direct(rows.m, cols[0], starts, probe.outs), rows.vars + probe.free)
     return Rows(_join(rows.m, cols, probe.keys, probe.outs), rows.vars + probe.free)
+
+
+def key_starts(keys: np.ndarray) -> np.ndarray | None:
+    """Sorted one-variable keys as offsets: value v's solutions are ``starts[v]`` to
+    ``starts[v + 1]`` (None when the values are too sparse for that)."""
+    top = int(keys[-1]) if len(keys) else 0
+    if top >= max(4096, 16 * len(keys)):
+        return None
+    return np.searchsorted(keys, np.arange(top + 2))
 
 
 @njit(cache=True, inline="always")
@@ -431,45 +455,90 @@ def _share_item(data, lo, a, b):
 
 
 @njit(cache=True)
-def _count_hits(m, is_pos, spec, data, pre):
-    """Per probe: how many distinct positive and negative examples have a row it holds for."""
-    out = np.zeros((spec.shape[0], 2), dtype=np.int64)
-    rows = np.arange(m.shape[0])
+def count_hits(m, is_pos, specs, kids, data, pre, sel):
+    """Per literal ``kids[i]``: distinct positive and negative examples with a row its
+    probe (row ``specs[kids[i]]``, see ``probe_spec``) holds for.
+
+    Returns the counts; a status: -1 if a spec is UNKNOWN (nothing counted), else how
+    many are ENGINE (their counts are -1); and the rows that counted: those of ``sel``
+    (``ALL_ROWS``: every row) for which ``pre`` holds (``NO_CONDITION``: all). Rows come
+    grouped by example, so a probe's scan of an example stops at its first hit
+    (``after[t]``: where the next example's rows start).
+    """
+    out = np.zeros((len(kids), 2), dtype=np.int64)
+    status = 0
+    for i in range(len(kids)):
+        if specs[kids[i], 0] == UNKNOWN:
+            return out, -1, sel[:0]
+        if specs[kids[i], 0] < 0:
+            status += 1
+    if len(sel) == 1 and sel[0] < 0:
+        rows = np.arange(m.shape[0])
+    else:
+        rows = sel.copy()      # (a copy: numba's loops below run twice as fast)
+    total = len(rows)
     if pre[0] >= 0:
         total = 0
-        for r in range(m.shape[0]):
+        for t in range(len(rows)):
+            r = rows[t]
             if _holds(m, r, pre, data):
                 rows[total] = r
                 total += 1
-        rows = rows[:total]
-    seen = np.full(len(is_pos), -1, dtype=np.int64)
-    for i in range(spec.shape[0]):
-        s = spec[i]
-        for r in rows:
-            e = m[r, 0]
-            if seen[e] != i and _holds(m, r, s, data):
-                seen[e] = i
-                if is_pos[e]:
+    after = np.empty(total, dtype=np.int64)
+    end = total
+    for t in range(total - 1, -1, -1):
+        if t + 1 < total and m[rows[t + 1], 0] != m[rows[t], 0]:
+            end = t + 1
+        after[t] = end
+    for i in range(len(kids)):
+        s = specs[kids[i]]
+        if s[0] < 0:
+            out[i, 0] = out[i, 1] = -1
+            continue
+        t = 0
+        while t < total:
+            r = rows[t]
+            if _holds(m, r, s, data):
+                if is_pos[m[r, 0]]:
                     out[i, 0] += 1
                 else:
                     out[i, 1] += 1
+                t = after[t]
+            else:
+                t += 1
+    return out, status, rows[:total]
+
+
+def take(m: np.ndarray, rows: np.ndarray | None, cols: np.ndarray | None = None) -> np.ndarray:
+    """``m[rows][:, cols]`` (None: all) as a new C-ordered array, in one compiled copy
+    (NumPy's fancy indexing of the search's tables costs more than the search's tests)."""
+    return _take(m, np.arange(len(m)) if rows is None else rows,
+                 np.arange(m.shape[1]) if cols is None else cols)
+
+
+@njit(cache=True)
+def _take(m, rows, cols):
+    out = np.empty((len(rows), len(cols)), dtype=m.dtype)
+    for t in range(len(rows)):
+        for j in range(len(cols)):
+            out[t, j] = m[rows[t], cols[j]]
     return out
 
 
 @njit(cache=True)
-def _filter(m, spec, data):
-    """The rows of m for which the probe holds, in order."""
-    keep = np.zeros(m.shape[0], dtype=np.int64)
+def selected_rows(m, spec, data):
+    """The indices of the rows of m for which the probe holds, in order, and those rows."""
+    keep = np.empty(m.shape[0], dtype=np.int64)
     total = 0
     for r in range(m.shape[0]):
         if _holds(m, r, spec, data):
             keep[total] = r
             total += 1
-    out = np.empty((total, m.shape[1]), dtype=np.int64)
+    out = np.empty((total, m.shape[1]), dtype=m.dtype)
     for t in range(total):
         for j in range(m.shape[1]):
             out[t, j] = m[keep[t], j]
-    return out
+    return keep[:total], out
 
 
 @njit(cache=True)
@@ -511,6 +580,30 @@ def _first_in_groups(m):
                     keep[start + order[t]] = True
         start = end
     return np.flatnonzero(keep)
+
+
+@njit(cache=True)
+def _join_direct(m, col, starts, outs):
+    n = len(starts) - 1
+    total = 0
+    for r in range(m.shape[0]):
+        v = m[r, col]
+        if 0 <= v < n:
+            total += starts[v + 1] - starts[v]
+    width = m.shape[1]
+    out = np.empty((total, width + outs.shape[1]), dtype=np.int64)
+    at = 0
+    for r in range(m.shape[0]):
+        v = m[r, col]
+        if not 0 <= v < n:
+            continue
+        for s in range(starts[v], starts[v + 1]):
+            for j in range(width):
+                out[at, j] = m[r, j]
+            for j in range(outs.shape[1]):
+                out[at, width + j] = outs[s, j]
+            at += 1
+    return out
 
 
 @njit(cache=True)
