@@ -283,7 +283,8 @@ def background(ctx: Context) -> Outcome:
     for name, theory in theories.items():
         _theories(report, {"staircase": theory}, f"Rules: {name}")
     _accuracy_plot(ctx, cvs, "background_accuracy.png", report)
-    return Outcome(report, {"step_rules": len(step.rules), "strong_step_rules": len(strong.rules),
+    return Outcome(report, {"step_rules": sum(1 for r in step.rules if r.body),
+                            "strong_step_rules": len(strong.rules),
                             **{k: cv.to_dict() for k, cv in cvs.items()},
                             "rules": {k: [r.clause for r in t.rules if r.body]
                                       for k, t in theories.items()}})
