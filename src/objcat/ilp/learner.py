@@ -42,6 +42,7 @@ from objcat.ilp.probes import (
     Probe,
     Rows,
     _holds,
+    condition_rows,
     count_hits,
     first_rows,
     join_rows,
@@ -236,18 +237,7 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
             return -1, -1, 0, 0, np.zeros((0, 3), np.int64), np.zeros(0), empty
         if specs[kids[i], 0] < 0:
             status += 1
-    if len(sel) == 1 and sel[0] < 0:
-        rows = np.arange(m.shape[0])
-    else:
-        rows = sel.copy()
-    total = len(rows)
-    if pre[0] >= 0:
-        total = 0
-        for t in range(len(rows)):
-            r = rows[t]
-            if _holds(m, r, pre, data):
-                rows[total] = r
-                total += 1
+    rows, total = condition_rows(m, data, pre, sel)
     if status:
         return status, -1, 0, 0, np.zeros((0, 3), np.int64), np.zeros(0), rows[:total]
     after = np.empty(total, dtype=np.int64)
@@ -544,13 +534,7 @@ class _TableCache:
         literal has no probe)."""
         scope, given = self._scope(body, flags, uses)
         specs = self.specs(scope)
-        sel, pre = ALL_ROWS, NO_CONDITION
-        if given is not None:
-            found = self.selected.get((body[-1], id(scope)))
-            if found is not None and found[0] is scope:
-                sel = found[1]
-            else:
-                pre = given
+        sel, pre = self._condition(body, scope, given)
         status, top, p, n, keep, scores, rows = _judge(scope.m, self.is_pos, specs, children,
                                                        self.arena.data, pre, sel, *rules)
         if status == -1:
@@ -582,13 +566,7 @@ class _TableCache:
     def _score(self, body, flags, scope: Rows, given, children: np.ndarray) -> np.ndarray:
         """(P, N) of each child on ``scope`` (rows where ``given`` holds), probes first."""
         specs = self.specs(scope)
-        sel, pre = ALL_ROWS, NO_CONDITION
-        if given is not None:
-            found = self.selected.get((body[-1], id(scope)))
-            if found is not None and found[0] is scope:
-                sel = found[1]
-            else:
-                pre = given
+        sel, pre = self._condition(body, scope, given)
         counts, status, rows = count_hits(scope.m, self.is_pos, specs, children,
                                           self.arena.data, pre, sel)
         if status < 0:
@@ -605,6 +583,16 @@ class _TableCache:
                 hit = self.kb.exists(scope.table(), self.lits[int(children[i])].literal)
                 counts[i] = self._counts(scope.m[hit, 0])
         return counts
+
+    def _condition(self, body, scope: Rows, given) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, row condition) the kernels score ``scope`` on: the rows the node's last
+        literal kept when they are known (``_select``), else all rows with ``given``."""
+        if given is None:
+            return ALL_ROWS, NO_CONDITION
+        found = self.selected.get((body[-1], id(scope)))
+        if found is not None and found[0] is scope:
+            return found[1], NO_CONDITION
+        return ALL_ROWS, given
 
     def _select(self, rows: Rows, k: int, selected: np.ndarray) -> None:
         """Keep the rows of ``rows`` literal k holds for (bounded), for ``filter``: the

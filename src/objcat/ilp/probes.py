@@ -454,6 +454,25 @@ def _share_item(data, lo, a, b):
     return False
 
 
+@njit(cache=True, inline="always")
+def condition_rows(m, data, pre, sel):
+    """The rows of ``sel`` (``ALL_ROWS``: every row) for which ``pre`` holds
+    (``NO_CONDITION``: all), as an array whose first ``total`` entries they are."""
+    if len(sel) == 1 and sel[0] < 0:
+        rows = np.arange(m.shape[0])
+    else:
+        rows = sel.copy()      # (a copy: numba's loops after this run twice as fast)
+    total = len(rows)
+    if pre[0] >= 0:
+        total = 0
+        for t in range(len(rows)):
+            r = rows[t]
+            if _holds(m, r, pre, data):
+                rows[total] = r
+                total += 1
+    return rows, total
+
+
 @njit(cache=True)
 def count_hits(m, is_pos, specs, kids, data, pre, sel):
     """Per literal ``kids[i]``: distinct positive and negative examples with a row its
@@ -472,18 +491,7 @@ def count_hits(m, is_pos, specs, kids, data, pre, sel):
             return out, -1, sel[:0]
         if specs[kids[i], 0] < 0:
             status += 1
-    if len(sel) == 1 and sel[0] < 0:
-        rows = np.arange(m.shape[0])
-    else:
-        rows = sel.copy()      # (a copy: numba's loops below run twice as fast)
-    total = len(rows)
-    if pre[0] >= 0:
-        total = 0
-        for t in range(len(rows)):
-            r = rows[t]
-            if _holds(m, r, pre, data):
-                rows[total] = r
-                total += 1
+    rows, total = condition_rows(m, data, pre, sel)
     after = np.empty(total, dtype=np.int64)
     end = total
     for t in range(total - 1, -1, -1):
