@@ -68,6 +68,12 @@ class Theory:
     rules: tuple[Rule, ...]
     nodes: int = 0
 
+    @property
+    def general_rules(self) -> tuple[Rule, ...]:
+        """The rules with a body: without the ground facts ALEPH keeps for single
+        positives no clause generalises (they only restate training examples)."""
+        return tuple(r for r in self.rules if r.body)
+
     def to_prolog(self) -> str:
         lines = [f"% objcat theory for {self.target[0]}/{self.target[1]}"]
         for k, rule in enumerate(self.rules, 1):

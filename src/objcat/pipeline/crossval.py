@@ -70,12 +70,8 @@ class FoldResult:
     seconds: float
 
     @property
-    def general_rules(self) -> list:
-        return [r for r in self.theory.rules if r.body]
-
-    @property
     def compressions(self) -> list[int]:
-        return [compression(r) for r in self.general_rules]
+        return [compression(r) for r in self.theory.general_rules]
 
 
 @contextmanager
@@ -192,7 +188,7 @@ def summarise(results: Sequence[FoldResult]) -> dict[str, ClassSummary]:
         out[cls] = ClassSummary(stats["accuracy"][0], stats["accuracy"][1],
                                 stats["precision"][0], stats["precision"][1],
                                 stats["recall"][0], stats["recall"][1],
-                                float(np.mean([len(r.general_rules) for r in mine])),
+                                float(np.mean([len(r.theory.general_rules) for r in mine])),
                                 float(np.mean(comps)) if comps else float("nan"), total)
     return out
 

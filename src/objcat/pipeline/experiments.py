@@ -181,10 +181,10 @@ def _rule_tables(report: Report, cvs: dict[str, CrossValidation]) -> None:
 def _theories(report: Report, theories: dict[str, Theory], title: str) -> None:
     report.heading(title)
     for cls, theory in theories.items():
-        facts = sum(1 for r in theory.rules if not r.body)
+        facts = len(theory.rules) - len(theory.general_rules)
         report.text(f"{cls}: {len(theory.rules) - facts} general rules and {facts} single "
                     "examples kept as facts (as ALEPH keeps an example no clause generalises)")
-        report.rules(Theory(theory.target, tuple(r for r in theory.rules if r.body)))
+        report.rules(Theory(theory.target, theory.general_rules))
 
 
 def _accuracy_plot(ctx: Context, cvs: dict[str, CrossValidation], name: str,
@@ -229,7 +229,7 @@ def noise(ctx: Context) -> Outcome:
     _coverage_plot(ctx, theories["no noise"], labels, "noise_coverage.png", report)
     return Outcome(report, {"examples": len(labels),
                             **{k: cv.to_dict() for k, cv in cvs.items()},
-                            "rules": {k: {c: [r.clause for r in t.rules if r.body]
+                            "rules": {k: {c: [r.clause for r in t.general_rules]
                                           for c, t in th.items()}
                                       for k, th in theories.items()}})
 
@@ -255,8 +255,8 @@ def background(ctx: Context) -> Outcome:
     plain = make_problems(ds.facts, sets, labels)
     step = learn_theories(plain, ["step"], ctx.executor)["step"]
     n_step = labels.count("step")
-    strong = Theory(step.target, tuple(r for r in step.rules
-                                       if r.body and (r.pos or 0) >= 0.1 * n_step))
+    strong = Theory(step.target, tuple(r for r in step.general_rules
+                                       if (r.pos or 0) >= 0.1 * n_step))
     report = Report("Background knowledge: staircase from step (paper Section 6.3)")
     report.text(_dataset_text(ds, labels) + " Step examples are the step objects and each "
                 "single step (tread and riser) of a staircase. Examples with more than "
@@ -283,10 +283,10 @@ def background(ctx: Context) -> Outcome:
     for name, theory in theories.items():
         _theories(report, {"staircase": theory}, f"Rules: {name}")
     _accuracy_plot(ctx, cvs, "background_accuracy.png", report)
-    return Outcome(report, {"step_rules": sum(1 for r in step.rules if r.body),
+    return Outcome(report, {"step_rules": len(step.general_rules),
                             "strong_step_rules": len(strong.rules),
                             **{k: cv.to_dict() for k, cv in cvs.items()},
-                            "rules": {k: [r.clause for r in t.rules if r.body]
+                            "rules": {k: [r.clause for r in t.general_rules]
                                       for k, t in theories.items()}})
 
 

@@ -160,8 +160,9 @@ def plot_coverage(theories: Mapping[str, Theory], positives: Mapping[str, int],
     classes = list(theories)
     for k, cls in enumerate(classes):
         total = max(positives.get(cls, 0), 1)
-        shares = [100 * (r.pos or 0) / total for r in theories[cls].rules if r.body]
-        singles = sum(1 for r in theories[cls].rules if not r.body)
+        theory = theories[cls]
+        shares = [100 * (r.pos or 0) / total for r in theory.general_rules]
+        singles = len(theory.rules) - len(shares)
         ax.bar(k + np.linspace(-0.35, 0.35, max(len(shares), 1))[:len(shares)], shares,
                0.7 / max(len(shares), 1), color=plt.cm.tab10(k % 10))
         ax.annotate(f"{len(shares)} rules\n+{singles} facts", (k, 101), ha="center",
