@@ -121,6 +121,18 @@ def test_real_mosd_scenes_give_box_and_cylindric_examples(mosd_dataset):
     assert all(r.assigned <= r.planes for r in results)
 
 
+def test_export_of_the_first_scenes(mosd_dataset, tmp_path, capsys):
+    """``--scenes 2``: only learn0 and learn18 (the box scenes) are exported."""
+    out, (dataset, _, _) = mosd_dataset
+    assert main(["dataset", "export", str(out), "--out", str(tmp_path / "a"), "--scenes",
+                 "2", "--json"]) == 0
+    files = json.loads(capsys.readouterr().out)["files"]
+    boxes = sum(1 for e in dataset.examples if e.cls == "box")
+    assert [(f["class"], f["positives"], f["negatives"]) for f in files] == [("box", boxes, 0)]
+    assert main(["dataset", "export", str(out), "--out", str(tmp_path / "b"), "--scenes",
+                 "0"]) == 2
+
+
 def test_ground_truth_of_a_real_scene(mosd_learn):
     from objcat.io.clouds import read_cloud
 

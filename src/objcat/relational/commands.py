@@ -7,7 +7,7 @@ from pathlib import Path
 from statistics import median
 
 from objcat.console import print_json, print_table
-from objcat.errors import InputError
+from objcat.errors import InputError, check_positive
 from objcat.io.clouds import read_cloud
 from objcat.io.files import read_json
 from objcat.parallel import add_execution_arguments, executor_from_args
@@ -65,6 +65,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="only this class (repeatable; default: every class)")
     export.add_argument("--subsets", action="store_true",
                         help="add subset/2 and intersect/2 modes (concept reuse)")
+    export.add_argument("--scenes", type=int, metavar="N",
+                        help="only the examples of the first N scenes (a smaller problem "
+                        "from the same data, e.g. for benchmarks)")
     export.add_argument("--json", action="store_true")
     export.set_defaults(func=run_export)
 
@@ -137,6 +140,10 @@ def run_build(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     dataset, facts = load_dataset(args.dataset)
+    if args.scenes is not None:
+        check_positive("--scenes", args.scenes)
+        first = {scene.key for scene in dataset.scenes[:args.scenes]}
+        dataset = dataset.with_examples([e for e in dataset.examples if e.scene in first])
     written = aleph.write_aleph(dataset, facts, args.out, args.classes, subsets=args.subsets)
     rows = [{"class": w.cls, "b": str(w.background), "f": str(w.positives),
              "n": str(w.negatives), "positives": w.n_pos, "negatives": w.n_neg,
