@@ -593,25 +593,15 @@ def _first_in_groups(m):
 @njit(cache=True)
 def _join_direct(m, col, starts, outs):
     n = len(starts) - 1
+    lo = np.zeros(m.shape[0], dtype=np.int64)
+    hi = np.zeros(m.shape[0], dtype=np.int64)
     total = 0
     for r in range(m.shape[0]):
         v = m[r, col]
         if 0 <= v < n:
-            total += starts[v + 1] - starts[v]
-    width = m.shape[1]
-    out = np.empty((total, width + outs.shape[1]), dtype=np.int64)
-    at = 0
-    for r in range(m.shape[0]):
-        v = m[r, col]
-        if not 0 <= v < n:
-            continue
-        for s in range(starts[v], starts[v + 1]):
-            for j in range(width):
-                out[at, j] = m[r, j]
-            for j in range(outs.shape[1]):
-                out[at, width + j] = outs[s, j]
-            at += 1
-    return out
+            lo[r], hi[r] = starts[v], starts[v + 1]
+            total += hi[r] - lo[r]
+    return _extended(m, outs, lo, hi, total)
 
 
 @njit(cache=True)
@@ -625,6 +615,12 @@ def _join(m, cols, keys, outs):
         lo[r] = _lower(keys, 0, len(keys), key)
         hi[r] = _lower(keys, lo[r], len(keys), key + 1)
         total += hi[r] - lo[r]
+    return _extended(m, outs, lo, hi, total)
+
+
+@njit(cache=True, inline="always")
+def _extended(m, outs, lo, hi, total):
+    """Each row r of m once per solution s in lo[r]:hi[r], followed by outs[s]."""
     width = m.shape[1]
     out = np.empty((total, width + outs.shape[1]), dtype=np.int64)
     at = 0
