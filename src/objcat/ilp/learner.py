@@ -416,7 +416,7 @@ class _TableCache:
         found = self.probes.get((k, bound))
         if found is None or not found.valid_for(rows):
             found = make_probe(self.kb, self.lits[k].literal, rows)
-            if found is not None and (found.fixed or found.done is not None):
+            if found is not None and found.cacheable:
                 self.probes[(k, bound)] = found
         return found
 

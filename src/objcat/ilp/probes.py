@@ -113,14 +113,19 @@ class Probe:
     distinct: bool = True  # no two solutions agree on bound and free variables
     done: np.ndarray | None = None   # (not fixed, one bound variable) its values answered
     layout: int = -1       # >= 0: ``keys`` is already the kernels' region of that layout
-    symbols: object = None  # (LISTS) the knowledge base's symbols, ``done`` one per id
+    symbols: object = None  # (LISTS) the knowledge base's symbols; keys[0]: how many then
+
+    @property
+    def cacheable(self) -> bool:
+        """Can it serve later tables (after ``valid_for`` says so)?"""
+        return self.fixed or self.done is not None or self.layout == LISTS
 
     def valid_for(self, rows: Rows) -> bool:
         """Does the probe hold every answer for the input values in ``rows``?"""
         if self.fixed:
             return True
         if self.layout == LISTS:     # every id in a table was interned before it was made
-            return len(self.done) == len(self.symbols)
+            return self.keys[0] == len(self.symbols)
         return self.done is not None and \
             _covers(self.done, rows.m[:, rows.index[self.bound[0]]])
 
@@ -206,19 +211,16 @@ def _intersect_probe(kb: KnowledgeBase, bound: tuple[Var, ...]) -> Probe:
     """
     if len(bound) == 1:           # intersect(S, S): a set does not intersect itself
         return Probe(bound, (), _EMPTY, np.zeros((0, 0), np.int64), True)
-    sizes, items = kb._probes.get(("intersect", "lists"), (_EMPTY, []))
-    if len(sizes) < len(kb.symbols):
+    sizes, items, region = kb._probes.get(("intersect", "lists"), (_EMPTY, [], None))
+    if region is None or len(sizes) < len(kb.symbols):
         new = [kb.symbols.items(sid) for sid in range(len(sizes), len(kb.symbols))]
         items = items + [np.sort(i) for i in new if i is not None]
         sizes = np.concatenate([sizes, [0 if i is None else len(i) for i in new]])
-        kb._probes[("intersect", "lists")] = sizes, items
-    region = kb._probes.get(("intersect", "region"))
-    if region is None or region[0] != len(sizes):
         ptr = np.concatenate([[0], np.cumsum(sizes)])
         region = np.concatenate([[len(sizes)], ptr, *items]).astype(np.int64)
-        kb._probes[("intersect", "region")] = region
-    return Probe(bound, (), region, np.zeros((0, 0), np.int64), False,
-                 done=np.ones(len(sizes), dtype=bool), layout=LISTS, symbols=kb.symbols)
+        kb._probes[("intersect", "lists")] = sizes, items, region
+    return Probe(bound, (), region, np.zeros((0, 0), np.int64), False, layout=LISTS,
+                 symbols=kb.symbols)
 
 
 def _all_distinct(keys: np.ndarray, outs: np.ndarray) -> bool:
