@@ -16,7 +16,7 @@ from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, RuleClassifier, Theory
 from objcat.ilp.estimator import SEARCH_PARAMS
 from objcat.ilp.terms import Struct, Var, make_list
-from objcat.relational.aleph import PLANE_MODES, SUBSET_MODES, absent_optional, mode_signature
+from objcat.relational.aleph import INTERSECT_MODE, PLANE_MODES, absent_optional, mode_signature
 from objcat.relational.facts import FactBase
 
 LEARN_SETTINGS = {"i": 2, "clauselength": 6, "minpos": 2, "noise": 0, "nodes": 1000}
@@ -62,7 +62,7 @@ def modes(cls: str, drop: Sequence[str] = (), concepts: Sequence[str] = (),
     for c in concepts:
         body += [("1", f"{c}(+planeset)"), ("*", f"{c}_in(-planeset, +planeset)")]
     if concepts:
-        body += [m for m in SUBSET_MODES if mode_signature(m[1])[0] == "intersect"]
+        body.append(INTERSECT_MODE)
     return [f"modeh(1, {cls}(+planeset))"] + [f"modeb({r}, {m})" for r, m in body]
 
 

@@ -55,10 +55,8 @@ def absent_optional(facts: FactBase) -> tuple[str, ...]:
     return tuple(p for p in OPTIONAL_PREDICATES if p not in present)
 
 
-SUBSET_MODES = (
-    ("*", "subset(-planeset, +planeset)"),
-    ("1", "intersect(+planeset, +planeset)"),
-)
+INTERSECT_MODE = ("1", "intersect(+planeset, +planeset)")
+SUBSET_MODES = (("*", "subset(-planeset, +planeset)"), INTERSECT_MODE)
 DEFAULT_SETTINGS = (("i", 2), ("clauselength", 8), ("minpos", 2), ("noise", 0),
                     ("nodes", 5000))
 """(ours) ALEPH settings written to every .b: i=2 gives the two variable layers a
