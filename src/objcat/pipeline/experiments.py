@@ -181,10 +181,11 @@ def _rule_tables(report: Report, cvs: dict[str, CrossValidation]) -> None:
 def _theories(report: Report, theories: dict[str, Theory], title: str) -> None:
     report.heading(title)
     for cls, theory in theories.items():
-        facts = len(theory.rules) - len(theory.general_rules)
-        report.text(f"{cls}: {len(theory.rules) - facts} general rules and {facts} single "
-                    "examples kept as facts (as ALEPH keeps an example no clause generalises)")
-        report.rules(Theory(theory.target, theory.general_rules))
+        general = theory.general_rules
+        report.text(f"{cls}: {len(general)} general rules and {len(theory.rules) - len(general)} "
+                    "single examples kept as facts (as ALEPH keeps an example no clause "
+                    "generalises)")
+        report.rules(Theory(theory.target, general))
 
 
 def _accuracy_plot(ctx: Context, cvs: dict[str, CrossValidation], name: str,
@@ -269,7 +270,7 @@ def background(ctx: Context) -> Outcome:
                 "staircase from step rules covering >= 10% of steps": ((strong,), False)}
     cvs, theories = {}, {}
     for name, (bg, planes) in settings.items():
-        if bg and not bg[0].rules:
+        if bg and not bg[0].general_rules:
             report.text(f"{name}: no step rule qualifies, so this setting is left out.")
             continue
         problems = make_problems(ds.facts, sets, labels,
