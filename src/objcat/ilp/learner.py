@@ -41,7 +41,6 @@ from objcat.ilp.probes import (
     Arena,
     Probe,
     Rows,
-    _holds,
     condition_rows,
     count_hits,
     first_rows,
@@ -49,6 +48,7 @@ from objcat.ilp.probes import (
     key_starts,
     make_probe,
     probe_spec,
+    scan_hits,
     selected_rows,
     take,
 )
@@ -216,6 +216,16 @@ def _beats(ev, p, n, length, noise, minpos, minacc, best):
         and _score(ev, p, n, length) > best
 
 
+@njit(cache=True, inline="always")
+def _most_negatives(ev, p, length, noise, minpos, minacc, best):
+    """The most negatives a clause covering p positives may cover and still be the best
+    clause (-1: none; at most ``noise``)."""
+    q = -1
+    while q + 1 <= noise and _beats(ev, p, q + 1, length, noise, minpos, minacc, best):
+        q += 1
+    return q
+
+
 @njit(cache=True)
 def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, minpos,
            minacc, best, budget):
@@ -260,26 +270,12 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
     top, top_p, top_n, kept = -1, 0, 0, 0
     for i in range(n):
         s = specs[kids[i]]
-        p = 0
-        t = 0
-        while t < split:
-            if _holds(m, rows[t], s, data):
-                p += 1
-                t = after[t]
-            else:
-                t += 1
+        p, t = scan_hits(m, rows, after, 0, split, s, data, total)
         opens = length < maxlen and p >= minpos and _score(ev, p, 0, length + 1) > best
-        if not opens and not _beats(ev, p, 0, length, noise, minpos, minacc, best):
+        most = total if opens else _most_negatives(ev, p, length, noise, minpos, minacc, best)
+        if most < 0:
             continue            # neither the best nor kept open, whatever its negatives
-        q = 0
-        while t < total:
-            if _holds(m, rows[t], s, data):
-                q += 1
-                if not opens and not _beats(ev, p, q, length, noise, minpos, minacc, best):
-                    break
-                t = after[t]
-            else:
-                t += 1
+        q, t = scan_hits(m, rows, after, t, total, s, data, most)
         if t < total:
             continue            # stopped early: not the best, not kept open
         if _beats(ev, p, q, length, noise, minpos, minacc, best):
@@ -320,7 +316,6 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     is_pos = np.ascontiguousarray(is_pos, dtype=np.bool_)
 
     root = Rows.of(kb.head_table(bottom.head, examples).project(need[0]))
-    tables = _TableCache(kb, root, lits, need, is_pos)
     bits: dict[Var, int] = {}
 
     def mask(variables) -> int:
@@ -328,6 +323,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
 
     inputs = [mask(lit.inputs) for lit in lits]
     outputs = [mask(lit.outputs) for lit in lits]
+    tables = _TableCache(kb, root, lits, need, is_pos, inputs, outputs)
     best = SearchResult(None, 1, 0, score(ev, 1, 0, 1), 0)
     hit = np.zeros(n_ex, dtype=bool)
     hit[root.m[:, 0]] = True
@@ -392,7 +388,7 @@ class _TableCache:
     """
 
     def __init__(self, kb: KnowledgeBase, root: Rows, lits, need, is_pos: np.ndarray,
-                 max_rows: int = 2_000_000):
+                 inputs: list[int], outputs: list[int], max_rows: int = 2_000_000):
         self.kb, self.lits, self.need, self.max_rows = kb, lits, need, max_rows
         self.is_pos = is_pos
         self.cache: dict[tuple, Rows] = {((), ()): root}
@@ -400,7 +396,8 @@ class _TableCache:
         self.arena = Arena()
         self.probes: dict = {}
         self.uses = [lit.inputs | lit.outputs for lit in lits]
-        self.outputs = [lit.outputs for lit in lits]
+        self.reads = [i | o for i, o in zip(inputs, outputs, strict=True)]   # as bit masks
+        self.writes = outputs
         self.layouts: dict[tuple, int] = {}
         self.templates: list[np.ndarray] = []     # per column layout: the fixed specs known
         self.flags: dict = {}
@@ -557,8 +554,8 @@ class _TableCache:
         if found is None:
             groups: dict[tuple, list[int]] = {}
             for i, k in enumerate(children.tolist()):
-                used = self.uses[k]
-                uses = tuple(d for d in deferred if not self.outputs[d].isdisjoint(used))
+                used = self.reads[k]
+                uses = tuple([d for d in deferred if self.writes[d] & used])
                 groups.setdefault(uses, []).append(i)
             found = self.groups[key] = [(u, children[m], m) for u, m in groups.items()]
         return found
@@ -633,10 +630,10 @@ class _TableCache:
                 return ()
             parent = self.flags.get(body[:-1]) or self.deferrable(body[:-1])
             k = body[-1]
-            used, outputs = self.uses[k], self.outputs
+            used, writes = self.reads[k], self.writes
             found = self.flags[body] = tuple([
-                f and outputs[j].isdisjoint(used) for j, f in zip(body, parent, strict=False)
-            ]) + (bool(outputs[k]),)
+                f and not writes[j] & used for j, f in zip(body, parent, strict=False)
+            ]) + (bool(writes[k]),)
         return found
 
     def table(self, body: tuple[int, ...], flags: tuple[bool, ...]) -> Rows:

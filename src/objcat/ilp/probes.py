@@ -438,6 +438,52 @@ def _holds(m, r, s, data):
 
 
 @njit(cache=True, inline="always")
+def scan_hits(m, rows, after, t, stop, s, data, limit):
+    """Examples of ``rows[t:stop]`` with a row the probe (spec s) holds for, counted
+    until more than ``limit``: (count, where the scan stopped). ``after[t]``: where the
+    next example's rows start. Branches on the layout once, not per row (``_holds``)."""
+    hits = 0
+    lo = s[0]
+    if lo == s[1]:
+        return 0, stop
+    if s[2] == MASKED:
+        half = (s[1] - lo) >> 1
+        first, second = s[4], s[5]
+        while t < stop:
+            v = m[rows[t], first]
+            d = m[rows[t], second] - data[lo + v] if v < half else -1
+            if 0 <= d < 63 and (data[lo + half + v] >> d) & 1 != 0:
+                hits += 1
+                if hits > limit:
+                    return hits, t
+                t = after[t]
+            else:
+                t += 1
+        return hits, t
+    if s[2] == DENSE:
+        size, column = s[1] - lo, s[4]
+        while t < stop:
+            v = m[rows[t], column]
+            if v < size and data[lo + v] != 0:
+                hits += 1
+                if hits > limit:
+                    return hits, t
+                t = after[t]
+            else:
+                t += 1
+        return hits, t
+    while t < stop:
+        if _holds(m, rows[t], s, data):
+            hits += 1
+            if hits > limit:
+                return hits, t
+            t = after[t]
+        else:
+            t += 1
+    return hits, t
+
+
+@njit(cache=True, inline="always")
 def _share_item(data, lo, a, b):
     """Are lists a and b different and do they share an item (region ``LISTS``)?"""
     n = data[lo]
