@@ -9,8 +9,9 @@ packed into one int64) sorted once, and the free variables' values in the same o
 Probes of ground-fact predicates depend only on the literal's pattern (constants, which
 argument positions share a variable, which are bound) and are cached by the knowledge
 base across searches; probes of built-ins and background rules are rebuilt when their
-answer store grows. Tables here are ``Rows``: one int64 matrix whose column 0 is the
-example index (rows grouped by example, in example order) and one column per variable.
+answer store grows. Tables here are ``Rows``: one int32 matrix (symbol ids stay below
+2**21, and half the width halves the memory the joins and scans move) whose column 0 is
+the example index (rows grouped by example, in example order) and one column per variable.
 Literals a probe cannot express (negation, arithmetic tests, more than three bound
 variables, symbol ids above 2**21) fall back to the general engine (same answers).
 """
@@ -51,7 +52,7 @@ class Rows:
     @classmethod
     def of(cls, table: Table) -> Rows:
         names = tuple(table.cols)
-        m = np.empty((len(table), 1 + len(names)), dtype=np.int64)
+        m = np.empty((len(table), 1 + len(names)), dtype=np.int32)
         m[:, 0] = table.ex
         for j, var in enumerate(names):
             m[:, 1 + j] = table.cols[var]
@@ -670,7 +671,7 @@ def _join(m, cols, keys, outs):
 def _extended(m, outs, lo, hi, total):
     """Each row r of m once per solution s in lo[r]:hi[r], followed by outs[s]."""
     width = m.shape[1]
-    out = np.empty((total, width + outs.shape[1]), dtype=np.int64)
+    out = np.empty((total, width + outs.shape[1]), dtype=m.dtype)
     at = 0
     for r in range(m.shape[0]):
         for s in range(lo[r], hi[r]):
