@@ -410,10 +410,9 @@ def _holds(m, r, s, data):
     lo, hi = s[0], s[1]
     if lo == hi:
         return False
-    if s[2] == 1:
-        v = m[r, s[4]]
-        return v < hi - lo and data[lo + v] != 0
-    if s[2] == 2:
+    if s[2] == DENSE:
+        return _dense_holds(m, r, s, data)
+    if s[2] == GROUPED:
         v = m[r, s[4]]
         n = data[lo]
         if v >= n - 1:
@@ -424,14 +423,9 @@ def _holds(m, r, s, data):
             if data[at] == w:
                 return True
         return False
-    if s[2] == 3:
-        v = m[r, s[4]]
-        half = (hi - lo) >> 1
-        if v >= half:
-            return False
-        d = m[r, s[5]] - data[lo + v]
-        return 0 <= d < 63 and (data[lo + half + v] >> d) & 1 != 0
-    if s[2] == 4:
+    if s[2] == MASKED:
+        return _masked_holds(m, r, s, data)
+    if s[2] == LISTS:
         return _share_item(data, lo, m[r, s[4]], m[r, s[5]])
     key = _row_key(m, r, s[4:], s[3])
     at = _lower(data, lo, hi, key)
@@ -439,42 +433,41 @@ def _holds(m, r, s, data):
 
 
 @njit(cache=True, inline="always")
+def _dense_holds(m, r, s, data):
+    v = m[r, s[4]]
+    return v < s[1] - s[0] and data[s[0] + v] != 0
+
+
+@njit(cache=True, inline="always")
+def _masked_holds(m, r, s, data):
+    v = m[r, s[4]]
+    half = (s[1] - s[0]) >> 1
+    if v >= half:
+        return False
+    d = m[r, s[5]] - data[s[0] + v]
+    return 0 <= d < 63 and (data[s[0] + half + v] >> d) & 1 != 0
+
+
+@njit(cache=True, inline="always")
 def scan_hits(m, rows, after, t, stop, s, data, limit):
     """Examples of ``rows[t:stop]`` with a row the probe (spec s) holds for, counted
     until more than ``limit``: (count, where the scan stopped). ``after[t]``: where the
-    next example's rows start. Branches on the layout once, not per row (``_holds``)."""
-    hits = 0
-    lo = s[0]
-    if lo == s[1]:
+    next example's rows start. The two common layouts get a loop of their own, so the
+    layout is tested once, not per row."""
+    if s[0] == s[1]:
         return 0, stop
     if s[2] == MASKED:
-        half = (s[1] - lo) >> 1
-        first, second = s[4], s[5]
-        while t < stop:
-            v = m[rows[t], first]
-            d = m[rows[t], second] - data[lo + v] if v < half else -1
-            if 0 <= d < 63 and (data[lo + half + v] >> d) & 1 != 0:
-                hits += 1
-                if hits > limit:
-                    return hits, t
-                t = after[t]
-            else:
-                t += 1
-        return hits, t
+        return _scan(_masked_holds, m, rows, after, t, stop, s, data, limit)
     if s[2] == DENSE:
-        size, column = s[1] - lo, s[4]
-        while t < stop:
-            v = m[rows[t], column]
-            if v < size and data[lo + v] != 0:
-                hits += 1
-                if hits > limit:
-                    return hits, t
-                t = after[t]
-            else:
-                t += 1
-        return hits, t
+        return _scan(_dense_holds, m, rows, after, t, stop, s, data, limit)
+    return _scan(_holds, m, rows, after, t, stop, s, data, limit)
+
+
+@njit(cache=True, inline="always")
+def _scan(holds, m, rows, after, t, stop, s, data, limit):
+    hits = 0
     while t < stop:
-        if _holds(m, rows[t], s, data):
+        if holds(m, rows[t], s, data):
             hits += 1
             if hits > limit:
                 return hits, t
