@@ -284,10 +284,11 @@ def test_dataset_folder_learns_like_its_aleph_files(tmp_path):
 
 def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
     """Each child the search scores (compiled probes over ground facts and a background
-    rule, the fused row condition, and the engine's fallback for a four-input literal)
-    covers the positives and negatives that evaluating the whole clause covers, and the
-    one-pass verdict (``_judge``: which child is the new best, which stay open, with what
-    counts) is the one the full counts give."""
+    rule, the fused row condition, composites for children reading deferred outputs, and
+    the engine's fallback for a four-input literal) covers the positives and negatives
+    that evaluating the whole clause covers, and the one-pass verdict (``_judge``: which
+    child is the new best, which stay open, with what counts) is the one the full counts
+    give."""
     from objcat.ilp import learner, parse_mode, saturate
     from objcat.ilp.problem import add_clause_term
 
@@ -296,8 +297,16 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
     quads = [Struct("quad", tuple(list_items(s)[i] for i in
                                   rng.integers(len(list_items(s)), size=4)))
              for _, s in data.examples for _ in range(4)]
-    checked, verdicts, spread = [], [], []
+    checked, verdicts, spread, composed = [], [], [], []
     scored, judged = learner._TableCache.child_counts, learner._TableCache.judge
+    by_composites = learner._TableCache._composite_verdict
+
+    def counting(self, *args):
+        verdict = by_composites(self, *args)
+        composed.append(verdict is not None)
+        return verdict
+
+    monkeypatch.setattr(learner._TableCache, "_composite_verdict", counting)
     for cls in synthetic.CLASSES:
         problem = synthetic.problem(data, cls, clauselength=4, nodes=300)
         kb = problem.background
@@ -309,6 +318,7 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
                           parse_mode("modeb(*, apart(+plane, +plane))")]
         examples = kb.intern_examples(problem.positives + problem.negatives)
         is_pos = np.arange(len(examples)) < len(problem.positives)
+        shared: dict = {}       # composites, as induce shares them between searches
         for seed in problem.positives[:3]:
             bottom = saturate(kb, seed, problem.head_mode, problem.body_modes(), 2)
 
@@ -336,8 +346,10 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
                 return verdict
 
             monkeypatch.setattr(learner._TableCache, "judge", checking)
-            learner.search(kb, bottom, examples, is_pos, problem.settings)
+            learner.search(kb, bottom, examples, is_pos, problem.settings,
+                           composites=shared)
     assert {"quad", "apart", "angle", "member", "dr_xz"} <= set(checked)
+    assert sum(composed) >= 20          # verdicts through composites compared
     assert len(checked) >= 300
     assert len(verdicts) >= 40 and sum(verdicts) >= 30      # kept children compared
     assert len(set(spread)) > 10        # coverage varies: the test is not trivial

@@ -31,10 +31,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from objcat.ilp.engine import KnowledgeBase, Table
+from objcat.ilp.engine import BUILTINS, KnowledgeBase, Table
 from objcat.ilp.probes import (
     ALL_ROWS,
     ENGINE,
+    KEY_BITS,
+    MAX_KEY_VARS,
     NO_CONDITION,
     SPEC_WIDTH,
     UNKNOWN,
@@ -47,13 +49,14 @@ from objcat.ilp.probes import (
     join_rows,
     key_starts,
     make_probe,
+    pack_keys,
     probe_spec,
     scan_hits,
     selected_rows,
     take,
 )
 from objcat.ilp.problem import Mode, Problem, Settings
-from objcat.ilp.terms import Struct, Var
+from objcat.ilp.terms import Struct, Var, indicator
 from objcat.ilp.theory import Rule, Theory
 
 
@@ -297,7 +300,8 @@ class SearchResult:
 
 
 def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.ndarray,
-           settings: Settings, on_node: Callable[[int], None] | None = None) -> SearchResult:
+           settings: Settings, on_node: Callable[[int], None] | None = None,
+           composites: dict | None = None) -> SearchResult:
     """Branch-and-bound over clauses from ``bottom`` in ALEPH's open-list order
     (``settings.search``, see the module docstring), scored on ``examples``.
 
@@ -307,7 +311,8 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     needs; where that pass cannot be used, full counts and ``_decide``); a child's own
     table is built only if it is taken from the open list, from the longest cached
     prefix of its body. Sets of variables are bit masks here. ``on_node`` gets the
-    number of nodes after each expansion.
+    number of nodes after each expansion. ``composites``: ``_TableCache.composite``'s
+    answers, shared by searches whose examples are a subset of the first one's.
     """
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
@@ -323,7 +328,8 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
 
     inputs = [mask(lit.inputs) for lit in lits]
     outputs = [mask(lit.outputs) for lit in lits]
-    tables = _TableCache(kb, root, lits, need, is_pos, inputs, outputs)
+    tables = _TableCache(kb, root, lits, need, is_pos, inputs, outputs,
+                         {} if composites is None else composites)
     best = SearchResult(None, 1, 0, score(ev, 1, 0, 1), 0)
     hit = np.zeros(n_ex, dtype=bool)
     hit[root.m[:, 0]] = True
@@ -333,10 +339,9 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     if acceptable(settings, p, n) and score(ev, p, n, 1) > best.score:
         best = SearchResult((), p, n, score(ev, p, n, 1), nodes)
 
-    def key(value: float, length: int) -> tuple:
-        return (length, -value) if settings.search == "bf" else (-value, length)
-
-    heap = [(*key(score(ev, p, n, 1), 1), 0, 1, (), mask(root.vars), p, n)]
+    bf = settings.search == "bf"
+    first = score(ev, p, n, 1)
+    heap = [((1, -first) if bf else (-first, 1)) + (0, 1, (), mask(root.vars), p, n)]
     tie = 1
     judge = (EVALFNS.get(ev, 3), maxlen, float(settings.noise), int(settings.minpos),
              float(settings.minacc))
@@ -367,8 +372,8 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
                                 nodes + top + 1)
         for i, sc, kp, kn in kept:
             k = kids[i]
-            heapq.heappush(heap, (*key(sc, clen), tie, clen, body + (k,), bound | outputs[k],
-                                  kp, kn))
+            order = (clen, -sc) if bf else (-sc, clen)
+            heapq.heappush(heap, (*order, tie, clen, body + (k,), bound | outputs[k], kp, kn))
             tie += 1
         nodes += min(len(kids), settings.nodes - nodes)
         if on_node is not None:
@@ -384,12 +389,21 @@ class _TableCache:
     filter, not a join (its outputs stay unbound: *deferred*); a refinement that uses
     them joins it then. ``member(B,A), member(C,A), member(D,A)`` thus costs one row per
     example instead of n^3, and coverage is unchanged (the literal's answers are only
-    needed where a later literal reads them).
+    needed where a later literal reads them). A child that reads a deferred literal's
+    outputs is tested through a *composite* probe instead of a join: "the child holds for
+    some values of those outputs", keyed by the variables the table binds and computed
+    once from the root table (``composite``).
     """
 
     def __init__(self, kb: KnowledgeBase, root: Rows, lits, need, is_pos: np.ndarray,
-                 inputs: list[int], outputs: list[int], max_rows: int = 2_000_000):
+                 inputs: list[int], outputs: list[int], composites: dict,
+                 max_rows: int = 2_000_000):
         self.kb, self.lits, self.need, self.max_rows = kb, lits, need, max_rows
+        self.root, self.shared = root, composites
+        self.plans: dict[tuple, tuple | None] = {}   # (layout, groups): composite specs
+        self.composite_specs: dict[tuple, list[int] | None] = {}   # (layout, k, uses)
+        self.composite_probes: dict[tuple, Probe | None] = {}       # (k, uses, its vars)
+        self.undeferred: dict[tuple, Rows | None] = {}          # uses: root joined with them
         self.is_pos = is_pos
         self.cache: dict[tuple, Rows] = {((), ()): root}
         self.rows = len(root)
@@ -399,8 +413,11 @@ class _TableCache:
         self.reads = [i | o for i, o in zip(inputs, outputs, strict=True)]   # as bit masks
         self.writes = outputs
         self.layouts: dict[tuple, int] = {}
+        self.probe_keys: dict[tuple[int, int], tuple] = {}   # (k, layout): probes' key
+        self.moving: dict[tuple[int, int], tuple] = {}  # (layout, k): non-fixed probe spec
         self.templates: list[np.ndarray] = []     # per column layout: the fixed specs known
         self.flags: dict = {}
+        self.deferred: dict[tuple, tuple] = {}    # per body: its deferred literals
         self.groups: dict = {}
         self.selected: dict[tuple[int, int], tuple[Rows, np.ndarray]] = {}
         self.selected_rows = 0
@@ -409,12 +426,14 @@ class _TableCache:
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
-        bound = self.uses[k].intersection(rows.index)
-        found = self.probes.get((k, bound))
+        key = self.probe_keys.get((k, self.layout(rows)))
+        if key is None:
+            key = self.probe_keys[(k, rows.layout)] = (k, self.uses[k].intersection(rows.vars))
+        found = self.probes.get(key)
         if found is None or not found.valid_for(rows):
             found = make_probe(self.kb, self.lits[k].literal, rows)
             if found is not None and found.cacheable:
-                self.probes[(k, bound)] = found
+                self.probes[key] = found
         return found
 
     def spec(self, k: int, rows: Rows) -> np.ndarray | None:
@@ -422,7 +441,8 @@ class _TableCache:
 
         Kept per table (its values are fixed, so the answers a built-in computed for them
         stay valid; the rows of ``rows.specs``), and for ground facts per column layout,
-        shared by all tables.
+        shared by all tables; a built-in's last spec per column layout serves the next
+        table of that layout its probe is still valid for.
         """
         found = self.specs(rows)[k]
         if found[0] == UNKNOWN:
@@ -433,22 +453,32 @@ class _TableCache:
                 probe = self.probe(k, rows)
                 if probe is None:
                     found[0] = ENGINE
+                    return None
+                last = self.moving.get((rows.layout, k))
+                if last is not None and last[0] is probe.keys:
+                    found[:] = last[1]
                 else:
                     found[:] = probe_spec(rows, probe, self.arena)
                     if probe.fixed:
                         fixed[:] = found
+                    else:
+                        self.moving[(rows.layout, k)] = (probe.keys, found.copy())
         return None if found[0] == ENGINE else found
 
     def specs(self, rows: Rows) -> np.ndarray:
         """The spec rows of ``rows`` (UNKNOWN where not asked for yet)."""
         if rows.specs is None:
-            if rows.layout < 0:
-                rows.layout = self.layouts.setdefault(rows.vars, len(self.layouts))
-                if rows.layout == len(self.templates):
-                    self.templates.append(np.full((len(self.lits), SPEC_WIDTH), UNKNOWN,
-                                                  dtype=np.int64))
-            rows.specs = self.templates[rows.layout].copy()
+            rows.specs = self.templates[self.layout(rows)].copy()
         return rows.specs
+
+    def layout(self, rows: Rows) -> int:
+        """The search's id of ``rows.vars`` (its column layout)."""
+        if rows.layout < 0:
+            rows.layout = self.layouts.setdefault(rows.vars, len(self.layouts))
+            if rows.layout == len(self.templates):
+                self.templates.append(np.full((len(self.lits), SPEC_WIDTH), UNKNOWN,
+                                              dtype=np.int64))
+        return rows.layout
 
     def filter(self, rows: Rows, k: int) -> Rows:
         """The rows for which literal k has a solution (its free variables not added)."""
@@ -494,9 +524,8 @@ class _TableCache:
         if True not in flags:
             scope, given = self._scope(body, flags, ())
             return self._score(body, flags, scope, given, children)
-        deferred = tuple([k for k, f in zip(body, flags, strict=True) if f])
         out = np.empty((len(children), 2), dtype=np.int64)
-        for uses, _, members in self._groups(deferred, children):
+        for uses, _, members in self._groups(self.deferred[body], children):
             scope, given = self._scope(body, flags, uses)
             out[members] = self._score(body, flags, scope, given, children[members])
         return out
@@ -513,8 +542,12 @@ class _TableCache:
         flags = self.deferrable(body)
         if True not in flags:
             return self._verdict(body, flags, (), children, rules)
-        groups = self._groups(tuple([k for k, f in zip(body, flags, strict=True) if f]),
-                              children)
+        groups = self._groups(self.deferred[body], children)
+        if len(groups) == 1 and not groups[0][0]:
+            return self._verdict(body, flags, (), children, rules)
+        verdict = self._composite_verdict(body, flags, groups, children, rules)
+        if verdict is not None:
+            return verdict
         if len(groups) == 1:
             return self._verdict(body, flags, groups[0][0], groups[0][1], rules)
         kept = []
@@ -546,10 +579,118 @@ class _TableCache:
         return top, p, n, [(i, sc, kp, kn) for (i, kp, kn), sc in
                            zip(keep.tolist(), scores.tolist(), strict=True)] if len(keep) else []
 
+    def _composite_verdict(self, body, flags, groups, children: np.ndarray, rules: tuple):
+        """``_judge`` on all children in one pass over the table the children reading no
+        deferred outputs are scored on; a child reading the outputs of deferred literals
+        is tested through its composite probe (``composite``). None: a composite is not
+        available, or the children need exact counts (as ``judge``)."""
+        scope, given = self._scope(body, flags, ())
+        plan = (self.layout(scope), id(groups))
+        found = self.plans.get(plan)
+        if found is None:
+            at, specs, plain = [], [], []
+            for uses, members, positions in groups:
+                if not uses:
+                    plain += members.tolist()
+                for k, i in zip(members.tolist(), positions, strict=True) if uses else ():
+                    at.append(i)
+                    specs.append(self.composite(k, uses, scope))
+            found = self.plans[plan] = None if any(s is None for s in specs) else \
+                (np.array(at), np.array(specs), np.arange(len(children)), plain)
+        if found is None:
+            return None
+        at, composites, kids, plain = found
+        specs = self.specs(scope)[children]
+        specs[at] = composites
+        sel, pre = self._condition(body, scope, given)
+        status, top, p, n, keep, scores, rows = _judge(
+            scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules)
+        if status == -1:
+            for k in plain:
+                self.spec(k, scope)
+            specs = self.specs(scope)[children]
+            specs[at] = composites
+            status, top, p, n, keep, scores, rows = _judge(
+                scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules)
+        if pre is given:
+            self._select(scope, body[-1], rows)
+        if status:
+            return None
+        return top, p, n, [(i, sc, kp, kn) for (i, kp, kn), sc in
+                           zip(keep.tolist(), scores.tolist(), strict=True)] if len(keep) else []
+
+    def composite(self, k: int, uses: tuple[int, ...], rows: Rows) -> list[int] | None:
+        """The spec over ``rows`` of "literal k holds for some values of the outputs of the
+        deferred literals ``uses``" (None: not available), so a child reading deferred
+        outputs is scored without joining them into the table.
+
+        Its probe is keyed by the variables of those literals that ``rows`` binds; its
+        keys come from the search's root table joined with ``uses`` and literal k, so they
+        hold for every table of this search and of later searches on fewer examples.
+        """
+        at = (rows.layout, k, uses)
+        if at in self.composite_specs:
+            return self.composite_specs[at]
+        literals = [self.lits[d].literal for d in uses] + [self.lits[k].literal]
+        names: dict[Var, int] = {}
+        for lit in literals:
+            for arg in (lit.args if isinstance(lit, Struct) else ()):
+                if isinstance(arg, Var) and arg in rows.index:
+                    names.setdefault(arg, len(names))
+        bound = tuple(names)
+        probe = self.composite_probes.get((k, uses, bound), False)
+        if probe is False:
+            probe = self.composite_probes[(k, uses, bound)] = \
+                self._composite_probe(k, uses, literals, names)
+        spec = self.composite_specs[at] = None if probe is None else \
+            probe_spec(rows, probe, self.arena)
+        return spec
+
+    def _composite_probe(self, k: int, uses, literals, names: dict[Var, int]) -> Probe | None:
+        bound = tuple(names)
+        if not bound or len(bound) > MAX_KEY_VARS:
+            return None
+        key = (tuple(_renamed(lit, names) for lit in literals), len(bound),
+               tuple(names.get(v) for v in self.root.vars))
+        keys = self.shared.get(key, False)
+        if keys is False:
+            keys = self.shared[key] = self._composite_keys(uses, k, bound)
+        if keys is None:
+            return None
+        return Probe(bound, (), keys, np.zeros((len(keys), 0), np.int64), True)
+
+    def _composite_keys(self, uses, k: int, bound: tuple[Var, ...]) -> np.ndarray | None:
+        """Sorted packed values of ``bound`` in the root table joined with the literals
+        ``uses`` and k (None: too large, or a literal other than ground facts would be
+        asked with an input unbound)."""
+        if uses not in self.undeferred:
+            table = self.root
+            for d in uses:
+                table = self._joined(table, d)
+                if table is None:
+                    break
+            self.undeferred[uses] = table
+        table = self.undeferred[uses]
+        if table is not None:
+            table = self._joined(table, k)
+        if table is None or len(self.kb.symbols) >= 2 ** KEY_BITS:
+            return None
+        return np.unique(pack_keys(table.m[:, [table.index[v] for v in bound]]))
+
+    def _joined(self, rows: Rows, k: int) -> Rows | None:
+        """``join`` for ``_composite_keys`` (None: see there)."""
+        name = indicator(self.lits[k].literal)
+        if not self.lits[k].inputs <= rows.index.keys() and (
+                name in BUILTINS or name in self.kb.rules):
+            return None
+        joined = self.join(rows, k)
+        return joined if len(joined) <= self.max_rows // 8 else None
+
     def _groups(self, deferred: tuple[int, ...], children: np.ndarray) -> list:
         """Children by the deferred literals whose outputs they read (in order of first
-        appearance), as (those literals, the children, their positions)."""
-        key = (deferred, children.tobytes())
+        appearance), as (those literals, the children, their positions). (``children``
+        is one of the search's cached refinement arrays, alive as long as this cache.)"""
+        key = (deferred, id(children))
         found = self.groups.get(key)
         if found is None:
             groups: dict[tuple, list[int]] = {}
@@ -634,6 +775,7 @@ class _TableCache:
             found = self.flags[body] = tuple([
                 f and not writes[j] & used for j, f in zip(body, parent, strict=False)
             ]) + (bool(writes[k]),)
+            self.deferred[body] = tuple([j for j, f in zip(body, found, strict=True) if f])
         return found
 
     def table(self, body: tuple[int, ...], flags: tuple[bool, ...]) -> Rows:
@@ -669,6 +811,16 @@ class _TableCache:
         self.rows += len(table)
 
 
+def _renamed(term, names: dict[Var, int]):
+    """``term`` with its variables numbered by first appearance (``names``, extended),
+    so literals of different bottom clauses that say the same compare equal."""
+    if isinstance(term, Var):
+        return names.setdefault(term, len(names))
+    if isinstance(term, Struct):
+        return (term.functor, *(_renamed(a, names) for a in term.args))
+    return ("const", type(term).__name__, term)
+
+
 @dataclass
 class InduceEvent:
     """Progress report for a display: a rule was added, or the search visited nodes."""
@@ -691,6 +843,7 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
     remaining = np.ones(len(pos), dtype=bool)
     rules: list[Rule] = []
     total_nodes = 0
+    composites: dict = {}     # valid for every search: their examples only shrink
     while remaining.any():
         first = int(np.flatnonzero(remaining)[0])
         bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
@@ -703,7 +856,7 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
                 on_event(InduceEvent(len(rules), left, len(pos), done + n))
 
         found = search(kb, bottom, everything[active], is_pos[active], settings,
-                       report if on_event is not None else None)
+                       report if on_event is not None else None, composites)
         total_nodes += found.nodes
         if found.body is None:
             head, body = problem.positives[first], ()

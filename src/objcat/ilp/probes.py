@@ -19,6 +19,7 @@ variables, symbol ids above 2**21) fall back to the general engine (same answers
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -36,15 +37,18 @@ class Rows:
 
     m: np.ndarray
     vars: tuple[Var, ...]
-    index: dict = field(init=False, repr=False, compare=False)
     # the search's: one probe_spec row per bottom literal (UNKNOWN / ENGINE in column 0)
     specs: np.ndarray | None = field(init=False, repr=False, compare=False)
     layout: int = field(init=False, repr=False, compare=False)  # the search's id of vars
 
     def __post_init__(self):
-        self.index = {v: 1 + j for j, v in enumerate(self.vars)}
         self.specs = None
         self.layout = -1
+
+    @cached_property
+    def index(self) -> dict[Var, int]:
+        """Each variable's column (asked for on a fraction of the tables a search makes)."""
+        return {v: 1 + j for j, v in enumerate(self.vars)}
 
     def __len__(self) -> int:
         return len(self.m)
@@ -94,7 +98,7 @@ def first_rows(m: np.ndarray) -> np.ndarray:
     return _unique_rows(m) if len(first) and first[0] < 0 else first
 
 
-def _pack(values: np.ndarray) -> np.ndarray:
+def pack_keys(values: np.ndarray) -> np.ndarray:
     """One int64 per row of up to three ids below 2**21 (first column most significant)."""
     key = np.zeros(len(values), dtype=np.int64)
     for j in range(values.shape[1]):
@@ -260,7 +264,7 @@ def _probe_arrays(rel: np.ndarray, pattern, n_free: int) -> tuple[np.ndarray, np
     sel = rel[keep]
     n_bound = sum(1 for kind, _ in first if kind == "b")
     bound_pos = [first[("b", j)] for j in range(n_bound)]
-    keys = _pack(sel[:, bound_pos])
+    keys = pack_keys(sel[:, bound_pos])
     order = np.argsort(keys, kind="stable")
     outs = sel[order][:, [first[("f", j)] for j in range(n_free)]]
     return keys[order], np.ascontiguousarray(outs)
