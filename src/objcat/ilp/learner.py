@@ -49,6 +49,7 @@ from objcat.ilp.probes import (
     count_hits,
     first_rows,
     join_rows,
+    kernel_layout,
     key_starts,
     make_probe,
     pack_keys,
@@ -654,12 +655,15 @@ class _TableCache:
             return None
         key = (tuple(_renamed(lit, names) for lit in literals), len(bound),
                tuple(names.get(v) for v in self.root.vars))
-        keys = self.shared.get(key, False)
-        if keys is False:
-            keys = self.shared[key] = self._composite_keys(uses, k, bound)
-        if keys is None:
+        found = self.shared.get(key, False)
+        if found is False:
+            keys = self._composite_keys(uses, k, bound)
+            found = self.shared[key] = None if keys is None else \
+                kernel_layout(keys, len(bound))
+        if found is None:
             return None
-        return Probe(bound, (), keys, np.zeros((len(keys), 0), np.int64), True)
+        layout, region = found      # kept as the kernels read it, made once
+        return Probe(bound, (), region, np.zeros((0, 0), np.int64), True, layout=layout)
 
     def _composite_keys(self, uses, k: int, bound: tuple[Var, ...]) -> np.ndarray | None:
         """Sorted packed values of ``bound`` in the root table joined with the literals

@@ -271,7 +271,7 @@ def _probe_arrays(rel: np.ndarray, pattern, n_free: int) -> tuple[np.ndarray, np
 
 
 class Arena:
-    """The probes a search uses, in one array the kernels index by offset (``_layout``)."""
+    """The probes a search uses, in one array the kernels index by offset (``kernel_layout``)."""
 
     def __init__(self):
         self.data = np.zeros(1 << 16, dtype=np.int64)
@@ -285,7 +285,7 @@ class Arena:
         if found is not None and found[0] is keys:
             return found[1:]
         layout, region = (probe.layout, keys) if probe.layout >= 0 else \
-            _layout(keys, len(probe.bound))
+            kernel_layout(keys, len(probe.bound))
         if self.size + len(region) > len(self.data):
             grown = np.zeros(max(2 * len(self.data), self.size + len(region)), dtype=np.int64)
             grown[:self.size] = self.data[:self.size]
@@ -300,7 +300,7 @@ class Arena:
 SORTED, DENSE, GROUPED, MASKED, LISTS = 0, 1, 2, 3, 4
 
 
-def _layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
+def kernel_layout(keys: np.ndarray, n_bound: int) -> tuple[int, np.ndarray]:
     """How a probe's keys are stored for the kernels.
 
     DENSE (one variable): a 0/1 flag per id up to the largest key. GROUPED (two
