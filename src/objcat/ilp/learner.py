@@ -346,12 +346,12 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     first = score(ev, p, n, 1)
     heap = [((1, -first) if bf else (-first, 1)) + (0, 1, (), mask(root.vars), p, n)]
     tie = 1
-    judge = (EVALFNS.get(ev, 3), maxlen, float(settings.noise), int(settings.minpos),
-             float(settings.minacc))
+    code, noise, minpos = EVALFNS.get(ev, 3), float(settings.noise), int(settings.minpos)
+    minacc, budget = float(settings.minacc), settings.nodes
     refinements: dict[tuple[int, int], tuple[np.ndarray, list[int]]] = {}
-    while heap and nodes < settings.nodes:
-        *_, length, body, bound, p, n = heapq.heappop(heap)
-        if score(ev, p, 0, length + 1) <= best.score or n == 0 or p < settings.minpos:
+    while heap and nodes < budget:
+        _, _, _, length, body, bound, p, n = heapq.heappop(heap)
+        if n == 0 or p < settings.minpos or score(ev, p, 0, length + 1) <= best.score:
             continue
         start = body[-1] + 1 if body else 0
         found = refinements.get((start, bound))
@@ -362,7 +362,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
         if not kids:
             continue
         clen = length + 1
-        rules = (*judge[:1], clen, *judge[1:], float(best.score), settings.nodes - nodes)
+        rules = (code, clen, maxlen, noise, minpos, minacc, float(best.score), budget - nodes)
         verdict = tables.judge(body, children, rules)
         if verdict is None:
             counts = tables.child_counts(body, children)
@@ -378,7 +378,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
             order = (clen, -sc) if bf else (-sc, clen)
             heapq.heappush(heap, (*order, tie, clen, body + (k,), bound | outputs[k], kp, kn))
             tie += 1
-        nodes += min(len(kids), settings.nodes - nodes)
+        nodes += min(len(kids), budget - nodes)
         if on_node is not None:
             on_node(nodes)
     best.nodes = nodes
