@@ -417,7 +417,6 @@ class _TableCache:
         self.writes = outputs
         self.layouts: dict[tuple, int] = {}
         self.probe_keys: dict[tuple[int, int], tuple] = {}   # (k, layout): probes' key
-        self.moving: dict[tuple[int, int], tuple] = {}  # (layout, k): non-fixed probe spec
         self.templates: list[np.ndarray] = []     # per column layout: the fixed specs known
         self.flags: dict = {}
         self.deferred: dict[tuple, tuple] = {}    # per body: its deferred literals
@@ -444,8 +443,7 @@ class _TableCache:
 
         Kept per table (its values are fixed, so the answers a built-in computed for them
         stay valid; the rows of ``rows.specs``), and for ground facts per column layout,
-        shared by all tables; a built-in's last spec per column layout serves the next
-        table of that layout its probe is still valid for.
+        shared by all tables.
         """
         found = self.specs(rows)[k]
         if found[0] == UNKNOWN:
@@ -456,16 +454,10 @@ class _TableCache:
                 probe = self.probe(k, rows)
                 if probe is None:
                     found[0] = ENGINE
-                    return None
-                last = self.moving.get((rows.layout, k))
-                if last is not None and last[0] is probe.keys:
-                    found[:] = last[1]
                 else:
                     found[:] = probe_spec(rows, probe, self.arena)
                     if probe.fixed:
                         fixed[:] = found
-                    else:
-                        self.moving[(rows.layout, k)] = (probe.keys, found.copy())
         return None if found[0] == ENGINE else found
 
     def specs(self, rows: Rows) -> np.ndarray:
@@ -566,21 +558,7 @@ class _TableCache:
         """``_judge`` on the table children reading ``uses`` are scored on (None: a
         literal has no probe)."""
         scope, given = self._scope(body, flags, uses)
-        specs = self.specs(scope)
-        sel, pre = self._condition(body, scope, given)
-        status, top, p, n, keep, scores, rows = _judge(scope.m, self.is_pos, specs, children,
-                                                       self.arena.data, pre, sel, *rules)
-        if status == -1:
-            for k in children.tolist():
-                self.spec(k, scope)
-            status, top, p, n, keep, scores, rows = _judge(
-                scope.m, self.is_pos, specs, children, self.arena.data, pre, sel, *rules)
-        if pre is given and status != -1:
-            self._select(scope, body[-1], rows)
-        if status:
-            return None
-        return top, p, n, [(i, sc, kp, kn) for (i, kp, kn), sc in
-                           zip(keep.tolist(), scores.tolist(), strict=True)] if len(keep) else []
+        return self._judged(body, scope, given, children, rules)
 
     def _composite_verdict(self, body, flags, groups, children: np.ndarray, rules: tuple):
         """``_judge`` on all children in one pass over the table the children reading no
@@ -602,20 +580,27 @@ class _TableCache:
                 (np.array(at), np.array(specs), np.arange(len(children)), plain)
         if found is None:
             return None
-        at, composites, kids, plain = found
-        specs = self.specs(scope)[children]
-        specs[at] = composites
+        return self._judged(body, scope, given, children, rules, found)
+
+    def _judged(self, body, scope: Rows, given, children: np.ndarray, rules: tuple,
+                plan: tuple | None = None):
+        """``_judge`` of ``children`` on ``scope`` (rows where ``given`` holds), their
+        specs computed where not known yet; ``plan``: the positions of children tested
+        through composites, their specs, the kernel's child indices, the other children."""
         sel, pre = self._condition(body, scope, given)
-        status, top, p, n, keep, scores, rows = _judge(
-            scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules)
-        if status == -1:
-            for k in plain:
-                self.spec(k, scope)
-            specs = self.specs(scope)[children]
-            specs[at] = composites
+        for _ in range(2):
+            specs, kids, plain = self.specs(scope), children, children.tolist()
+            if plan is not None:
+                at, composites, kids, plain = plan
+                specs = specs[children]
+                specs[at] = composites
             status, top, p, n, keep, scores, rows = _judge(
                 scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules)
-        if pre is given:
+            if status != -1:
+                break
+            for k in plain:
+                self.spec(k, scope)
+        if pre is given and status != -1:
             self._select(scope, body[-1], rows)
         if status:
             return None
