@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from objcat.ilp.engine import BUILTINS, KnowledgeBase, Table
+from objcat.ilp.engine import KnowledgeBase, Table
 from objcat.ilp.probes import (
     ALL_ROWS,
     ENGINE,
@@ -59,7 +59,7 @@ from objcat.ilp.probes import (
     take,
 )
 from objcat.ilp.problem import Mode, Problem, Settings
-from objcat.ilp.terms import Struct, Var, indicator
+from objcat.ilp.terms import Struct, Var
 from objcat.ilp.theory import Rule, Theory
 
 
@@ -670,9 +670,8 @@ class _TableCache:
 
     def _joined(self, rows: Rows, k: int) -> Rows | None:
         """``join`` for ``_composite_keys`` (None: see there)."""
-        name = indicator(self.lits[k].literal)
-        if not self.lits[k].inputs <= rows.index.keys() and (
-                name in BUILTINS or name in self.kb.rules):
+        if not self.lits[k].inputs <= rows.index.keys() and \
+                not self.kb.facts_only(self.lits[k].literal):
             return None
         joined = self.join(rows, k)
         return joined if len(joined) <= self.max_rows // 8 else None
