@@ -635,6 +635,9 @@ class _TableCache:
         return spec
 
     def _composite_probe(self, k: int, uses, literals, names: dict[Var, int]) -> Probe | None:
+        """Literal k's composite through ``uses``, keyed by the variables of ``names``
+        (those the table binds), from the cover loop's shared store (None: not available).
+        """
         bound = tuple(names)
         if not bound or len(bound) > MAX_KEY_VARS:
             return None
