@@ -197,6 +197,9 @@ def test_cli_bad_input_exits_2(tmp_path, capsys):
     assert "t.b:1:3: syntax error" in err and "Traceback" not in err
     assert main(["learn", str(TRAINS), "--class", "box", "--out", str(tmp_path / "r.pl")]) == 2
     assert main(["classify", str(tmp_path / "missing.pl"), str(TRAINS)]) == 2
+    assert main(["learn", str(TRAINS), "--concept", "step", "--out",
+                 str(tmp_path / "r.pl")]) == 2
+    assert "concept step/1 is not defined" in capsys.readouterr().err
     assert not (tmp_path / "r.pl").exists()
 
 

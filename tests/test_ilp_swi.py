@@ -208,11 +208,11 @@ def test_papers_two_step_staircase_rule_needs_two_different_steps(tmp_path):
 
 
 def test_step_in_generator_is_the_papers_subset_and_step(tmp_path):
-    """``step_in(S, A) :- subset(S, A), step(S)`` (objcat.pipeline.problems.part_rule), the
+    """``step_in(S, A) :- subset(S, A), step(S)`` (objcat.ilp.problem.part_rule), the
     concept-reuse experiment's generator: the staircase rule written with it covers what
     the paper's ``subset(C,B), step(C), subset(D,B), step(D), intersect(C,D)`` covers, in
     our engine, through the search's compiled probes and in SWI-Prolog."""
-    from objcat.pipeline.problems import part_rule
+    from objcat.ilp.problem import part_rule
 
     data = synthetic.generate(60, seed=5, clutter=1)
     step = induce(synthetic.problem(data, "step", clauselength=5))
@@ -234,3 +234,32 @@ def test_step_in_generator_is_the_papers_subset_and_step(tmp_path):
     rules = [(r.head, r.body) for r in step.rules] + [part_rule("step"), (head, fused)]
     assert ours == _swi_theory_cover(data, rules, "staircase", examples, tmp_path)
     assert 0 < len(ours) < len(examples)
+
+
+def test_concept_reuse_learns_staircase_from_step_as_swi_proves_it(tmp_path):
+    """``Problem.reuse_concept`` (``objcat learn --concept``): a learned ``step`` gives the
+    staircase search the modes ``step(+planeset)``, ``step_in(-planeset, +planeset)`` and
+    ``intersect/2``; in that language alone (the paper's staircase from step rules) the
+    bottom clause holds them, the learned rules use them, and SWI-Prolog proves exactly
+    the examples our engine says the theory covers."""
+    from objcat.ilp.problem import part_rule
+
+    data = synthetic.generate(60, seed=5, clutter=1)
+    step = induce(synthetic.problem(data, "step", clauselength=5))
+    problem = synthetic.problem(data, "staircase", clauselength=5, nodes=500, noise=10)
+    step.add_to(problem.background)
+    problem.modes = [m for m in problem.modes if m.head]
+    problem.reuse_concept("step")
+    assert {m.key for m in problem.body_modes()} == {("step", 1), ("step_in", 2),
+                                                     ("intersect", 2)}
+    bottom = saturate(problem.background, problem.positives[0], problem.head_mode,
+                      problem.body_modes(), 2)
+    assert {"step_in", "intersect"} <= {b.literal.functor for b in bottom.literals}
+    stairs = induce(problem)
+    assert any("step_in(" in r.clause for r in stairs.rules)
+    examples = [s for _, s in data.examples]
+    ours = stairs.decision(problem.background, [Struct("staircase", (s,)) for s in examples])
+    rules = [(r.head, r.body) for r in step.rules] + [part_rule("step")] + \
+        [(r.head, r.body) for r in stairs.rules]
+    assert set(np.flatnonzero(ours > 0).tolist()) == \
+        _swi_theory_cover(data, rules, "staircase", examples, tmp_path)

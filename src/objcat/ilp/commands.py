@@ -39,8 +39,13 @@ def register(subparsers) -> None:
                        "clauses first; heuristic: best scored first")
     learn.add_argument("--background", action="append", default=[], metavar="RULES.pl",
                        help="learned rules to use as background knowledge (repeatable)")
+    learn.add_argument("--concept", action="append", default=[], metavar="C",
+                       help="reuse the learned concept C/1 of --background (repeatable): "
+                       "modes C(+set), C_in(-set, +set) (the sub-sets that are a C) and "
+                       "intersect/2, as the paper's section 4")
     learn.add_argument("--subsets", action="store_true", help="dataset folders: add the "
-                       "subset/2 and intersect/2 modes (concept reuse)")
+                       "raw subset/2 and intersect/2 modes (2^n sub-sets per example; "
+                       "prefer --concept)")
     learn.add_argument("--out", required=True, metavar="RULES.pl", help="rules file to write")
     learn.add_argument("--json", action="store_true", help="print JSON")
     learn.set_defaults(func=run_learn)
@@ -75,6 +80,8 @@ def run_learn(args: argparse.Namespace) -> int:
     for path in args.background:
         for theory in read_theory(path):
             theory.add_to(problem.background)
+    for concept in args.concept:
+        problem.reuse_concept(concept)
     bar = tqdm(total=len(problem.positives), desc=f"learning {problem.target[0]}",
                unit="pos", disable=not sys.stderr.isatty(), file=sys.stderr, leave=False)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.prolog import ReadClause, parse_term, parse_text, read_file
-from objcat.ilp.terms import Struct, conjuncts, format_term, indicator, is_ground, make_list
+from objcat.ilp.terms import Struct, Var, conjuncts, format_term, indicator, is_ground, make_list
 
 EVALFNS = ("coverage", "compression", "accuracy", "laplace")
 SEARCHES = ("bf", "heuristic")
@@ -154,6 +154,30 @@ class Problem:
     @property
     def target(self) -> tuple[str, int]:
         return self.head_mode.key
+
+    def reuse_concept(self, concept: str) -> None:
+        """The paper's concept reuse (section 4) for ``concept``/1, a learned theory in the
+        background: the modes ``concept(+T)``, ``concept_in(-T, +T)`` (the sub-sets of an
+        example that are a ``concept``, ``part_rule``) and ``intersect(+T, +T)``, T the
+        target's argument type. (A raw ``subset(-T, +T)`` mode would give each of a plane
+        set's 2^n sub-sets a variable of its own.)"""
+        if not self.background.defined((concept, 1)):
+            raise InputError(self.source, f"concept {concept}/1 is not defined: give its "
+                             "learned rules as background")
+        head = self.head_mode
+        if len(head.args) != 1:
+            raise InputError(self.source, "concept reuse needs a one-argument target, not "
+                             f"{self.target[0]}/{self.target[1]}")
+        kind = head.args[0].type
+        self.background.add_rule(*part_rule(concept))
+        new = [parse_mode(m, self.source) for m in (
+            f"modeb(1, {concept}(+{kind}))", f"modeb(*, {concept}_in(-{kind}, +{kind}))",
+            f"modeb(1, intersect(+{kind}, +{kind}))")]
+        new = [m for m in new if m.key not in {old.key for old in self.modes}]
+        self.modes = [*self.modes, *new]
+        if self.determinations:
+            self.determinations = [*self.determinations, *((self.target, m.key) for m in new)]
+        self.validate()
 
     def body_modes(self) -> list[Mode]:
         """modeb declarations usable for the target (its determinations, else all)."""
@@ -326,6 +350,19 @@ def add_clause_term(kb: KnowledgeBase, term, where: str = "background") -> None:
         kb.add_clause(term)
     else:
         raise InputError(where, f"{format_term(term)} is not a clause")
+
+
+def part_rule(concept: str) -> tuple[Struct, tuple[Struct, ...]]:
+    """``C_in(S, A) :- subset(S, A), C(S).``: the sub-sets of A that are a C.
+
+    The paper's ``subset(S, A), C(S)`` as one literal. With ``subset/2`` as a mode of its
+    own, each of a plane set's 2^n sub-sets gets its own variable in the bottom clause and
+    the search spends its nodes (and tables of 4^n rows per example) on pairs of sub-sets
+    that are no C; this generator only names the sub-sets that are.
+    """
+    part, whole = Var("S"), Var("A")
+    return (Struct(f"{concept}_in", (part, whole)),
+            (Struct("subset", (part, whole)), Struct(concept, (part,))))
 
 
 def parse_mode(text: str, source: str = "modes") -> Mode:

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, RuleClassifier, Theory
 from objcat.ilp.estimator import SEARCH_PARAMS
-from objcat.ilp.terms import Struct, Var, make_list
+from objcat.ilp.problem import part_rule
+from objcat.ilp.terms import Struct, make_list
 from objcat.relational.aleph import INTERSECT_MODE, PLANE_MODES, absent_optional, mode_signature
 from objcat.relational.facts import FactBase
 
@@ -64,19 +65,6 @@ def modes(cls: str, drop: Sequence[str] = (), concepts: Sequence[str] = (),
     if concepts:
         body.append(INTERSECT_MODE)
     return [f"modeh(1, {cls}(+planeset))"] + [f"modeb({r}, {m})" for r, m in body]
-
-
-def part_rule(concept: str) -> tuple[Struct, tuple[Struct, ...]]:
-    """``C_in(S, A) :- subset(S, A), C(S).``: the sub-sets of A that are a C.
-
-    The paper's ``subset(S, A), C(S)`` as one literal. With ``subset/2`` as a mode of its
-    own, each of a plane set's 2^n sub-sets gets its own variable in the bottom clause and
-    the search spends its nodes (and tables of 4^n rows per example) on pairs of sub-sets
-    that are no C; this generator only names the sub-sets that are.
-    """
-    part, whole = Var("S"), Var("A")
-    return (Struct(f"{concept}_in", (part, whole)),
-            (Struct("subset", (part, whole)), Struct(concept, (part,))))
 
 
 @dataclass(frozen=True)
