@@ -170,9 +170,7 @@ class Problem:
                              f"{self.target[0]}/{self.target[1]}")
         kind = head.args[0].type
         self.background.add_rule(*part_rule(concept))
-        new = [parse_mode(m, self.source) for m in (
-            f"modeb(1, {concept}(+{kind}))", f"modeb(*, {concept}_in(-{kind}, +{kind}))",
-            f"modeb(1, intersect(+{kind}, +{kind}))")]
+        new = [parse_mode(m, self.source) for m in concept_modes([concept], kind)]
         new = [m for m in new if m.key not in {old.key for old in self.modes}]
         self.modes = [*self.modes, *new]
         if self.determinations:
@@ -350,6 +348,15 @@ def add_clause_term(kb: KnowledgeBase, term, where: str = "background") -> None:
         kb.add_clause(term)
     else:
         raise InputError(where, f"{format_term(term)} is not a clause")
+
+
+def concept_modes(concepts: Sequence[str], kind: str) -> list[str]:
+    """The modeb declarations of concept reuse (``Problem.reuse_concept``) for learned
+    ``concepts`` of examples of type ``kind``: per concept C ``C(+kind)`` and its
+    generator ``C_in(-kind, +kind)`` (``part_rule``), then ``intersect/2``."""
+    modes = [m for c in concepts for m in (f"modeb(1, {c}(+{kind}))",
+                                           f"modeb(*, {c}_in(-{kind}, +{kind}))")]
+    return modes + [f"modeb(1, intersect(+{kind}, +{kind}))"] if concepts else modes
 
 
 def part_rule(concept: str) -> tuple[Struct, tuple[Struct, ...]]:

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, RuleClassifier, Theory
 from objcat.ilp.estimator import SEARCH_PARAMS
-from objcat.ilp.problem import part_rule
+from objcat.ilp.problem import concept_modes, part_rule
 from objcat.ilp.terms import Struct, make_list
-from objcat.relational.aleph import INTERSECT_MODE, PLANE_MODES, absent_optional, mode_signature
+from objcat.relational.aleph import PLANE_MODES, absent_optional, mode_signature
 from objcat.relational.facts import FactBase
 
 LEARN_SETTINGS = {"i": 2, "clauselength": 6, "minpos": 2, "noise": 0, "nodes": 1000}
@@ -60,11 +60,8 @@ def modes(cls: str, drop: Sequence[str] = (), concepts: Sequence[str] = (),
     the generator ``C_in(-planeset, +planeset)`` (``part_rule``), and ``intersect/2``;
     ``planes=False`` leaves only the concept language (``staircase`` from ``step``)."""
     body = [(r, m) for r, m in PLANE_MODES if planes and mode_signature(m)[0] not in set(drop)]
-    for c in concepts:
-        body += [("1", f"{c}(+planeset)"), ("*", f"{c}_in(-planeset, +planeset)")]
-    if concepts:
-        body.append(INTERSECT_MODE)
-    return [f"modeh(1, {cls}(+planeset))"] + [f"modeb({r}, {m})" for r, m in body]
+    return [f"modeh(1, {cls}(+planeset))"] + [f"modeb({r}, {m})" for r, m in body] + \
+        concept_modes(concepts, "planeset")
 
 
 @dataclass(frozen=True)
