@@ -265,9 +265,11 @@ class KnowledgeBase:
     def facts_only(self, literal) -> bool:
         """Is ``literal`` answered by stored ground facts alone? (Then it may be asked
         with any argument unbound: its answers are those facts.)"""
-        key = indicator(literal) if isinstance(literal, Struct | str) else None
-        return not _is_neg(literal) and key is not None and key not in BUILTINS and \
-            key not in TESTS and key not in self.rules
+        if _is_neg(literal) or not isinstance(literal, Struct | str) or \
+                isinstance(literal, PString):
+            return False
+        key = indicator(literal)
+        return key not in BUILTINS and key not in TESTS and key not in self.rules
 
     def defined(self, key) -> bool:
         return key in self._fact_rows or key in self.rules or key in BUILTINS or key in TESTS

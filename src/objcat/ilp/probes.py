@@ -166,7 +166,7 @@ def make_probe(kb: KnowledgeBase, literal, rows: Rows) -> Probe | None:
     if unknown or not kb.defined(key):
         return Probe(tuple(bound), tuple(free), _EMPTY, np.zeros((0, len(free)), np.int64),
                      True)
-    facts_only = key not in BUILTINS and key not in kb.rules
+    facts_only = kb.facts_only(literal)
     cache_key = (key, tuple(pattern))
     if facts_only:
         found = kb._probes.get(cache_key)
