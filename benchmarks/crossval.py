@@ -15,11 +15,11 @@ import time
 from pathlib import Path
 
 from objcat.console import print_json
+from objcat.experiments.crossval import crossvalidate
+from objcat.experiments.data import PAPER_CLASSES, SimulationSpec, simulated_dataset
+from objcat.experiments.experiments import SIZES
+from objcat.experiments.problems import make_problems, plane_sets
 from objcat.parallel import Executor
-from objcat.pipeline.crossval import crossvalidate
-from objcat.pipeline.data import PAPER_CLASSES, SimulationSpec, simulated_dataset
-from objcat.pipeline.experiments import SIZES
-from objcat.pipeline.problems import make_problems, plane_sets
 
 # Run as a script, this folder comes first on sys.path, where benchmarks/dask.py would stand
 # in for the ``dask`` package (here and in spawned workers): drop it before Dask is imported.

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from objcat.io import read_cloud
-from objcat.pipeline.scene import ScenePipeline
+from objcat.scene.pipeline import ScenePipeline
 from objcat.segment.candidates import CandidateExtractor
 
 DATA = Path(os.environ.get("OBJCAT_DATA", Path(__file__).resolve().parents[2] / "shared"
@@ -40,7 +40,7 @@ def main() -> None:
     args = parser.parse_args()
     classifiers = []
     if args.db is not None:
-        from objcat.pipeline.classify import DatabaseClassifier
+        from objcat.scene.classify import DatabaseClassifier
 
         classifiers.append(DatabaseClassifier(args.db))
     pipeline = ScenePipeline(CandidateExtractor(tolerance=args.tolerance), classifiers)

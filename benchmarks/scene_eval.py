@@ -4,7 +4,7 @@ Object extraction: a ground-truth object (label // 10) counts as extracted when 
 candidate overlaps it with IoU >= 0.5; recall and precision per scene category.
 Classification: box vs cylindric accuracy of the extracted objects, with a model
 database built only from procedural models (no real training data); the database's
-classes map to mOSD's two by ``objcat.pipeline.evaluate.MOSD_CLASS_MAP``.
+classes map to mOSD's two by ``objcat.scene.evaluate.MOSD_CLASS_MAP``.
 
 Prints JSON lines (one per category and clustering tolerance, one per class, the
 average precisions) and, with ``--markdown``, the tables for docs/scene.md. The
@@ -22,8 +22,8 @@ import time
 from pathlib import Path
 
 from objcat.io import read_cloud
-from objcat.pipeline.classify import DatabaseClassifier
-from objcat.pipeline.evaluate import (
+from objcat.scene.classify import DatabaseClassifier
+from objcat.scene.evaluate import (
     MOSD_CLASS_MAP,
     classification_table,
     evaluate_frame,
@@ -32,7 +32,7 @@ from objcat.pipeline.evaluate import (
     plot_pr_curves,
     pr_curves,
 )
-from objcat.pipeline.scene import ScenePipeline
+from objcat.scene.pipeline import ScenePipeline
 from objcat.segment.candidates import CandidateExtractor
 from objcat.shape.classes import load_class_table
 from objcat.shape.database import BuildConfig, build

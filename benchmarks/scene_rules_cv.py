@@ -27,10 +27,10 @@ from pathlib import Path
 from objcat.ilp import Problem, induce
 from objcat.io import read_cloud
 from objcat.io.datasets import object_class, parse_scene_name
-from objcat.pipeline.classify import DatabaseClassifier, RulesClassifier
-from objcat.pipeline.evaluate import MOSD_CLASS_MAP, evaluate_frame, ground_truth
-from objcat.pipeline.scene import ScenePipeline
 from objcat.relational.dataset import BuildOptions, build_dataset
+from objcat.scene.classify import DatabaseClassifier, RulesClassifier
+from objcat.scene.evaluate import MOSD_CLASS_MAP, evaluate_frame, ground_truth
+from objcat.scene.pipeline import ScenePipeline
 from objcat.segment.candidates import CandidateExtractor
 
 DATA = Path(os.environ.get("OBJCAT_DATA", Path(__file__).resolve().parents[2] / "shared"

@@ -20,10 +20,10 @@ import pytest
 
 from objcat.cli import main
 from objcat.errors import InputError
+from objcat.experiments.crossval import crossvalidate
+from objcat.experiments.data import Dataset
+from objcat.experiments.problems import make_problems, plane_sets
 from objcat.parallel import SCHEDULER_ENV, Executor
-from objcat.pipeline.crossval import crossvalidate
-from objcat.pipeline.data import Dataset
-from objcat.pipeline.problems import make_problems, plane_sets
 from objcat.relational.dataset import EXAMPLES_FILE, FACTS_FILE, build_dataset
 from objcat.scenes.commands import write_scene
 from objcat.shape.classes import load_class_table

@@ -10,12 +10,12 @@ import pytest
 
 from objcat.cli import main
 from objcat.errors import InputError
+from objcat.experiments.crossval import Counts, crossvalidate, splits
+from objcat.experiments.data import PAPER_CLASSES, SimulationSpec, open_dataset, simulated_dataset
+from objcat.experiments.descriptor import SIZE, plane_set_descriptor
+from objcat.experiments.experiments import run_experiment
+from objcat.experiments.problems import make_problems, modes, plane_sets
 from objcat.parallel import Executor
-from objcat.pipeline.crossval import Counts, crossvalidate, splits
-from objcat.pipeline.data import PAPER_CLASSES, SimulationSpec, open_dataset, simulated_dataset
-from objcat.pipeline.descriptor import SIZE, plane_set_descriptor
-from objcat.pipeline.experiments import run_experiment
-from objcat.pipeline.problems import make_problems, modes, plane_sets
 from objcat.scenes.generate import ARENA, floor_object, scene_rng
 
 

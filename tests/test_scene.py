@@ -20,14 +20,14 @@ from objcat.cli import main
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io import read_cloud
-from objcat.pipeline.evaluate import (
+from objcat.scene.evaluate import (
     classification_table,
     evaluate_frame,
     extraction_table,
     ground_truth,
     pr_curves,
 )
-from objcat.pipeline.scene import ScenePipeline
+from objcat.scene.pipeline import ScenePipeline
 from objcat.segment.candidates import CandidateExtractor, support_box
 from objcat.segment.clusters import (
     edge_distance,
@@ -303,7 +303,7 @@ def test_simulated_home_scene_second_pass_finds_tables():
 
 # ------------------------------------------------------------------------ evaluation
 def test_evaluation_counts():
-    from objcat.pipeline.scene import Detection, SceneResult
+    from objcat.scene.pipeline import Detection, SceneResult
     from objcat.segment.candidates import Candidate, OrientedBox
 
     ids = np.array([0, 1, 1, 2, 2, 2, 2, 3, 3, 3])
@@ -315,7 +315,7 @@ def test_evaluation_counts():
 
     result = SceneResult([], [det([3, 4, 5], "mug", 0.9), det([7], "mug", 0.4),
                               det([1, 2], "box", 0.8)], [], {})
-    from objcat.pipeline.evaluate import GroundTruth
+    from objcat.scene.evaluate import GroundTruth
 
     truth = GroundTruth(ids, {2: "cylindric", 3: "box"}, "cylindric",
                         {"mug": "cylindric", "box": "box"})
@@ -384,7 +384,7 @@ def tiny_db(tmp_path_factory):
 
 
 def test_stereo_mug_found_on_the_table_and_named(data_dir, tiny_db):
-    from objcat.pipeline.classify import DatabaseClassifier
+    from objcat.scene.classify import DatabaseClassifier
 
     cloud = read_cloud(data_dir / "pcl" / "table_scene_mug_stereo_textured.pcd")
     result = ScenePipeline(classifiers=[DatabaseClassifier(tiny_db)]).run(cloud)

@@ -18,10 +18,10 @@ from objcat.geometry.plane import plane_from_points
 from objcat.ilp import Problem, induce
 from objcat.io import read_cloud
 from objcat.io.datasets import object_ids
-from objcat.pipeline.classify import RulesClassifier, candidate_planes, rule_quality
-from objcat.pipeline.evaluate import overlaps
-from objcat.pipeline.scene import ClassScores, combine
 from objcat.relational.dataset import BuildOptions, build_dataset
+from objcat.scene.classify import RulesClassifier, candidate_planes, rule_quality
+from objcat.scene.evaluate import overlaps
+from objcat.scene.pipeline import ClassScores, combine
 
 LEARN = (0, 1, 2, 3, 33, 34, 35, 36)
 

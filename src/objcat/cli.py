@@ -25,8 +25,8 @@ COMMAND_MODULES = [
     "objcat.relational.commands",
     "objcat.ilp.commands",
     "objcat.label.commands",
-    "objcat.pipeline.commands",
-    "objcat.pipeline.plocrl_commands",
+    "objcat.scene.commands",
+    "objcat.experiments.commands",
 ]
 
 

@@ -55,7 +55,7 @@ def run_demo(args: argparse.Namespace) -> int:
     save_png(picture_of(cloud, None, path), picture)
     print(f"demo scene written to {path}, its picture to {picture}")
     print_table([(k, v) for k, v in summary.items() if k != "bounds"], ["property", "value"])
-    from objcat.pipeline.demo_scene import scene_demo
+    from objcat.scene.demo_scene import scene_demo
 
     print(f"scene pipeline picture: {scene_demo(args.out / 'scene', args.seed)}")
 
@@ -64,7 +64,7 @@ def run_demo(args: argparse.Namespace) -> int:
     print("\nclassification from CAD models (procedural models, 24 noisy Kinect views each):")
     print_table(shape_demo(args.out, args.seed), ["object", "classified as", "score",
                                                   "nearest model"])
-    from objcat.pipeline.experiments import demo as plocrl_demo
+    from objcat.experiments.experiments import demo as plocrl_demo
 
     plocrl_demo(args.out / "plocrl", args.seed)
     return 0

@@ -7,11 +7,11 @@ from pathlib import Path
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError
+from objcat.experiments.crossval import CrossValidation, crossvalidate
+from objcat.experiments.data import open_dataset
+from objcat.experiments.experiments import EXPERIMENTS, SIZES, headline, run_experiment
+from objcat.experiments.problems import make_problems, plane_sets
 from objcat.parallel import add_execution_arguments, executor_from_args
-from objcat.pipeline.crossval import CrossValidation, crossvalidate
-from objcat.pipeline.data import open_dataset
-from objcat.pipeline.experiments import EXPERIMENTS, SIZES, headline, run_experiment
-from objcat.pipeline.problems import make_problems, plane_sets
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -10,9 +10,9 @@ import numpy as np
 
 from objcat.console import print_table, to_json
 from objcat.io.atomic import atomic_write_text
-from objcat.pipeline.classify import DatabaseClassifier
-from objcat.pipeline.render import render_scene, save_png
-from objcat.pipeline.scene import ScenePipeline
+from objcat.scene.classify import DatabaseClassifier
+from objcat.scene.pipeline import ScenePipeline
+from objcat.scene.render import render_scene, save_png
 from objcat.segment.support import RobotGeometry
 
 DEMO_CLASSES = ("bottle", "bowl", "can", "cereal_box", "cup", "mug", "plate")

@@ -23,12 +23,12 @@ from objcat.geometry.plane import Plane
 from objcat.ilp.engine import BUILTINS, TESTS, KnowledgeBase
 from objcat.ilp.terms import Struct, format_term, indicator, make_list
 from objcat.ilp.theory import Rule, Theory, read_theory
-from objcat.pipeline.scene import ClassScores, candidate_points
 from objcat.relational.dataset import EXAMPLES_FILE
 from objcat.relational.describe import ARITY
 from objcat.relational.describe import describe as describe_planes
 from objcat.relational.examples import load_examples
 from objcat.relational.params import DescriptionParams
+from objcat.scene.pipeline import ClassScores, candidate_points
 from objcat.segment import KINECT_PARAMS, SegmentationParams, segment_planes
 from objcat.segment.candidates import Candidate
 from objcat.shape.database import ModelDatabase

@@ -19,7 +19,7 @@ from scipy import ndimage
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes
-from objcat.pipeline.scene import SceneResult
+from objcat.scene.pipeline import SceneResult
 
 SUPPORT_TINTS = [(40, 110, 255), (0, 200, 160), (250, 170, 0), (190, 80, 255)]
 CLASS_COLOURS = [(230, 25, 75), (60, 180, 75), (255, 225, 25), (245, 130, 48),

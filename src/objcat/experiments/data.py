@@ -22,11 +22,11 @@ import numpy as np
 
 from objcat.console import to_json
 from objcat.errors import InputError
+from objcat.experiments.crossval import running
+from objcat.experiments.descriptor import plane_set_descriptor
 from objcat.io.atomic import atomic_write_text
 from objcat.io.pcd import write_pcd
 from objcat.parallel import Executor
-from objcat.pipeline.crossval import running
-from objcat.pipeline.descriptor import plane_set_descriptor
 from objcat.relational.dataset import (
     BuildOptions,
     analyse_scene_file,

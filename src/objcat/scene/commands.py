@@ -20,7 +20,7 @@ from objcat.errors import InputError
 from objcat.io import read_cloud
 from objcat.io.atomic import atomic_write_text
 from objcat.io.files import read_json
-from objcat.pipeline.evaluate import (
+from objcat.scene.evaluate import (
     MOSD_CLASS_MAP,
     classification_table,
     evaluate_frame,
@@ -29,8 +29,8 @@ from objcat.pipeline.evaluate import (
     plot_pr_curves,
     pr_curves,
 )
-from objcat.pipeline.render import render_scene, save_png
-from objcat.pipeline.scene import CandidateClassifier, ScenePipeline, SceneResult
+from objcat.scene.pipeline import CandidateClassifier, ScenePipeline, SceneResult
+from objcat.scene.render import render_scene, save_png
 from objcat.segment.candidates import CandidateExtractor
 from objcat.segment.support import RobotGeometry
 
@@ -76,12 +76,12 @@ def build_pipeline(args: argparse.Namespace) -> ScenePipeline:
                                    seed=args.seed)
     classifiers: list[CandidateClassifier] = []
     if args.db is not None:
-        from objcat.pipeline.classify import DatabaseClassifier
+        from objcat.scene.classify import DatabaseClassifier
 
         classifiers.append(DatabaseClassifier(args.db, k=args.k,
                                               size_prior=not args.no_size_prior))
     if args.rules:
-        from objcat.pipeline.classify import RulesClassifier
+        from objcat.scene.classify import RulesClassifier
 
         classifiers.append(RulesClassifier.from_dataset(args.rules, args.rules_dataset)
                            if args.rules_dataset else RulesClassifier(args.rules))

@@ -25,9 +25,9 @@ import numpy as np
 from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold
 
 from objcat.errors import InputError
+from objcat.experiments.problems import Problems, atoms
 from objcat.ilp import Theory
 from objcat.parallel import Executor
-from objcat.pipeline.problems import Problems, atoms
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 Every experiment starts from scenes: simulated rescue-arena frames (``objcat.scenes``,
 through the Kinect model) or the real mOSD Kinect frames, segmented into planes,
-described as facts and labelled from ground truth (:mod:`objcat.pipeline.data`); only
+described as facts and labelled from ground truth (:mod:`objcat.experiments.data`); only
 then does the learner run. Datasets are cached under ``CACHE`` (default ``OUT/datasets``)
 by what made them, so re-running an experiment, or another experiment on the same
 scenes, skips straight to learning. ``size`` picks the scale: ``full`` is the paper's
@@ -23,10 +23,7 @@ from sklearn.ensemble import RandomForestClassifier
 
 from objcat.console import to_json
 from objcat.errors import InputError
-from objcat.ilp import Theory
-from objcat.io.atomic import atomic_write_text
-from objcat.parallel import Executor
-from objcat.pipeline.crossval import (
+from objcat.experiments.crossval import (
     Counts,
     CrossValidation,
     crossvalidate,
@@ -36,7 +33,7 @@ from objcat.pipeline.crossval import (
     splits,
     summarise,
 )
-from objcat.pipeline.data import (
+from objcat.experiments.data import (
     ARENA_BUILD,
     ARENA_CLASSES,
     PAPER_CLASSES,
@@ -46,8 +43,11 @@ from objcat.pipeline.data import (
     scene_files,
     simulated_dataset,
 )
-from objcat.pipeline.problems import ABLATIONS, Problems, make_problems, plane_sets
-from objcat.pipeline.report import Report, plot_coverage, plot_metric, pm
+from objcat.experiments.problems import ABLATIONS, Problems, make_problems, plane_sets
+from objcat.experiments.report import Report, plot_coverage, plot_metric, pm
+from objcat.ilp import Theory
+from objcat.io.atomic import atomic_write_text
+from objcat.parallel import Executor
 from objcat.relational.dataset import BuildOptions
 
 PAPER = {"no noise": (97.61, 96.09, 91.36), "noise 10": (97.25, 91.12, 94.09)}
@@ -411,7 +411,7 @@ def nonrelational(ctx: Context) -> Outcome:
                 f"the {len(instances)} splits holds out every example of one instance. "
                 "The baseline is a random forest (200 trees) on a fixed-length descriptor "
                 "of the plane set (plane count, areas, size, area-weighted normal "
-                "histograms, pairwise normal angles; objcat.pipeline.descriptor).")
+                "histograms, pairwise normal angles; objcat.experiments.descriptor).")
     rules = _rules_on_splits(ctx, make_problems(ds.facts, plane_sets(ds), labels), classes,
                              folds)
     forest = _per_class(labels, _forest_predictions(ds, labels, folds, ctx.seed), classes)

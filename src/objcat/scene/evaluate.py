@@ -26,7 +26,7 @@ import numpy as np
 from objcat.cloud import Cloud
 from objcat.io import datasets
 from objcat.io.atomic import atomic_write_bytes
-from objcat.pipeline.scene import UNKNOWN, SceneResult
+from objcat.scene.pipeline import UNKNOWN, SceneResult
 
 #: model-database classes -> mOSD's two classes (its scene categories' objects)
 MOSD_CLASS_MAP = {
