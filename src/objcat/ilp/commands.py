@@ -31,7 +31,8 @@ def register(subparsers) -> None:
                        "or an objcat dataset folder (needs --class)")
     learn.add_argument("--class", dest="cls", help="target predicate (default: the modeh)")
     for name, kind in (("i", int), ("clauselength", int), ("noise", int), ("minpos", int),
-                       ("minacc", float), ("nodes", int)):
+                       ("minacc", float), ("nodes", int), ("depth", int),
+                       ("searchtime", float)):
         learn.add_argument(f"--{name}", type=kind, help=f"ALEPH setting {name} "
                            "(default: the file's set/2, else ALEPH's default)")
     learn.add_argument("--evalfn", choices=EVALFNS)
@@ -46,6 +47,14 @@ def register(subparsers) -> None:
     learn.add_argument("--subsets", action="store_true", help="dataset folders: add the "
                        "raw subset/2 and intersect/2 modes (2^n sub-sets per example; "
                        "prefer --concept)")
+    learn.add_argument("--method", choices=("aleph", "mil"), default="aleph",
+                       help="aleph: ALEPH's cover loop (default); mil: meta-interpretive "
+                       "learning (Metagol's method: metarules, predicate invention, "
+                       "recursion; clauselength bounds the clauses of the program)")
+    learn.add_argument("--metarules", metavar="FILE|NAMES", help="--method mil: a file of "
+                       "metarule/4 terms, or comma-separated library names (default: the "
+                       "list rules for list-valued examples, else identity, inverse, "
+                       "chain, tailrec, precon, postcon, curry)")
     learn.add_argument("--out", required=True, metavar="RULES.pl", help="rules file to write")
     learn.add_argument("--json", action="store_true", help="print JSON")
     learn.set_defaults(func=run_learn)
@@ -67,7 +76,8 @@ def _add_background(kb: KnowledgeBase, path: str) -> None:
 
 def run_learn(args: argparse.Namespace) -> int:
     settings = {k: getattr(args, k) for k in ("i", "clauselength", "noise", "minpos",
-                                              "minacc", "nodes", "evalfn", "search")}
+                                              "minacc", "nodes", "evalfn", "search",
+                                              "depth", "searchtime")}
     if Path(args.data).is_dir():
         if args.cls is None:
             raise InputError(args.data, "a dataset folder needs --class")
@@ -82,6 +92,10 @@ def run_learn(args: argparse.Namespace) -> int:
             theory.add_to(problem.background)
     for concept in args.concept:
         problem.reuse_concept(concept)
+    if args.method == "mil":
+        return _run_mil(problem, args)
+    if args.metarules is not None:
+        raise InputError("--metarules", "only with --method mil")
     bar = tqdm(total=len(problem.positives), desc=f"learning {problem.target[0]}",
                unit="pos", disable=not sys.stderr.isatty(), file=sys.stderr, leave=False)
 
@@ -95,10 +109,30 @@ def run_learn(args: argparse.Namespace) -> int:
         theory = induce(problem, show)
     seconds = time.perf_counter() - start
     theory.write(args.out)
+    _print_theory(problem, theory, seconds, args)
+    return 0
+
+
+def _run_mil(problem: Problem, args: argparse.Namespace) -> int:
+    from objcat.ilp.metarules import metarules_option
+    from objcat.ilp.mil import learn, list_valued
+
+    metarules = metarules_option(args.metarules, list_valued(problem))
+    result = learn(problem, metarules)
+    if result.message:
+        print(f"objcat learn: {result.message}", file=sys.stderr)
+    result.theory.write(args.out)
+    _print_theory(problem, result.theory, result.seconds, args,
+                  {"exhausted": result.exhausted, "invented": list(result.invented)})
+    return 0
+
+
+def _print_theory(problem: Problem, theory: Theory, seconds: float,
+                  args: argparse.Namespace, extra: dict | None = None) -> None:
     if args.json:
         print_json({"rules": [{"clause": r.clause, "pos": r.pos, "neg": r.neg}
                               for r in theory.rules],
-                    "seconds": round(seconds, 4), "nodes": theory.nodes})
+                    "seconds": round(seconds, 4), "nodes": theory.nodes, **(extra or {})})
     else:
         print(f"[theory] {problem.target[0]}/{problem.target[1]}: {len(theory.rules)} rules, "
               f"{theory.nodes} nodes, {seconds:.2f} s")
@@ -106,7 +140,6 @@ def run_learn(args: argparse.Namespace) -> int:
             print(f"\n{cover_line(k, rule)}")
             print(_readable(rule.clause))
         print(f"\nwrote {args.out}")
-    return 0
 
 
 def _readable(clause: str) -> str:

@@ -6,8 +6,9 @@ vectorised join of that table with the literal's relation on its bound columns (
 ``searchsorted`` hash join), so refining a clause by one literal costs one join on the
 parent's table instead of a proof per example. Ground facts are integer arrays, the
 plane-set built-ins (``member/2``, ``n_of_parts/2``, ``subset/2``, ``intersect/2``) and
-non-recursive definite clauses produce their relation only for the input values that
-occur (cached), and a clause covers an example when some row of that example survives.
+definite clauses produce their relation only for the input values that occur (cached;
+recursive clauses through depth-bounded SLD resolution, :mod:`objcat.ilp.sld`), and a
+clause covers an example when some row of that example survives.
 The answers are those of SWI-Prolog's SLD resolution (tests compare them); only the
 search strategy differs.
 """
@@ -201,7 +202,12 @@ class SortedKeys:
 
 
 class KnowledgeBase:
-    """Ground facts, non-recursive definite clauses and the plane-set built-ins."""
+    """Ground facts, definite clauses and the plane-set built-ins.
+
+    Non-recursive clauses are answered by joins; recursive ones (and clauses whose heads
+    take lists apart) by depth-bounded SLD resolution (``depth``, ALEPH's setting),
+    called from the joins with the bound input values like any other relation.
+    """
 
     def __init__(self):
         self.symbols = Symbols()
@@ -211,6 +217,9 @@ class KnowledgeBase:
         self._memo: dict = {}
         self._indexes: dict = {}
         self._probes: dict = {}     # objcat.ilp.probes' relations keyed by literal pattern
+        self._topdown: set = set()  # predicates answered by SLD resolution (recursive)
+        self._fact_index = None
+        self.depth = 10             # ALEPH's set(depth, D) for those proofs
 
     # ---- building
     def add_fact(self, term) -> None:
@@ -220,12 +229,14 @@ class KnowledgeBase:
         self._facts.pop(key, None)
         self._memo.clear()
         self._probes.clear()
+        self._fact_index = None
 
     def declare(self, key: tuple[str, int]) -> None:
         """``:- dynamic p/n``: p is defined (and fails) even without facts."""
         self._fact_rows.setdefault(key, [])
         self._facts.pop(key, None)
         self._probes.clear()
+        self._fact_index = None
 
     def add_rule(self, head, body: Sequence) -> None:
         key = indicator(head)
@@ -234,7 +245,7 @@ class KnowledgeBase:
         self.rules.setdefault(key, []).append((head, tuple(body)))
         self._memo.clear()
         self._probes.clear()
-        self._check_recursion(key)
+        self._topdown = self._topdown_keys()
 
     def add_clause(self, head, body: Sequence = ()) -> None:
         if not body and is_ground(head) and indicator(head) not in self.rules:
@@ -242,17 +253,78 @@ class KnowledgeBase:
         else:
             self.add_rule(head, body)
 
-    def _check_recursion(self, start) -> None:
-        def visit(key, path):
-            for _, body in self.rules.get(key, ()):
-                for lit in body:
-                    callee = indicator(lit.args[0] if _is_neg(lit) else lit)
-                    if callee == start:
-                        raise InputError(None, f"recursive background predicate "
-                                         f"{start[0]}/{start[1]} is not supported")
-                    if callee not in path:
-                        visit(callee, path | {callee})
-        visit(start, {start})
+    def _topdown_keys(self) -> set:
+        """Predicates the bottom-up joins cannot answer, left to depth-bounded SLD
+        resolution (:mod:`objcat.ilp.sld`): those on a recursive cycle of the clauses,
+        and those with a clause head argument that is neither a variable nor ground
+        (``p([A,B|C])``)."""
+        calls = {key: {indicator(lit.args[0] if _is_neg(lit) else lit)
+                       for _, body in clauses for lit in body
+                       if isinstance(lit, Struct | str)}
+                 for key, clauses in self.rules.items()}
+        out = set()
+        for start in calls:
+            seen, todo = set(), list(calls[start])
+            while todo:
+                key = todo.pop()
+                if key == start:
+                    out.add(start)
+                    break
+                if key not in seen:
+                    seen.add(key)
+                    todo.extend(calls.get(key, ()))
+        for key, clauses in self.rules.items():
+            for head, _ in clauses:
+                args = head.args if isinstance(head, Struct) else ()
+                if any(not isinstance(a, Var) and _has_var(a) for a in args):
+                    out.add(key)
+        return out
+
+    @property
+    def recursive(self) -> set:
+        """The predicates answered top-down (see ``_topdown_keys``)."""
+        return self._topdown
+
+    def fact_index(self):
+        """The ground facts as terms, indexed for top-down calls (built once)."""
+        if self._fact_index is None:
+            from objcat.ilp.sld import FactIndex
+            term = self.symbols.term
+            self._fact_index = FactIndex({key: [tuple(term(i) for i in row) for row in rows]
+                                          for key, rows in self._fact_rows.items()})
+        return self._fact_index
+
+    def prover(self, extra: Sequence[tuple] = ()):
+        """A depth-bounded SLD prover (``self.depth``) over these facts, clauses and
+        built-ins, and the ``extra`` clauses ``(head, body)`` (a theory being applied)."""
+        from objcat.ilp.sld import Prover
+        rules = {k: list(v) for k, v in self.rules.items()}
+        for head, body in extra:
+            rules.setdefault(indicator(head), []).append((head, tuple(body)))
+        return Prover(self.fact_index(), rules, self.depth)
+
+    def _sld_answers(self, key, inpos, inputs) -> np.ndarray:
+        from objcat.ilp.sld import Bindings
+
+        def compute(new: np.ndarray) -> np.ndarray:
+            prover = self.prover()
+            rows = []
+            for values in new.tolist():
+                args = [Var(f"_Q{p}") for p in range(key[1])]
+                for col, pos in enumerate(inpos):
+                    args[pos] = self.symbols.term(values[col])
+                goal = Struct(key[0], tuple(args)) if args else key[0]
+                b = Bindings()
+                for _ in prover.solve([goal], b):
+                    answer = [b.resolve(a) for a in args]
+                    if not all(is_ground(a) for a in answer):
+                        raise InputError(None, f"{key[0]}/{key[1]} gives a non-ground "
+                                         "answer")
+                    rows.append(tuple(self.symbols.intern(a) for a in answer))
+            rows = list(dict.fromkeys(rows))
+            return np.array(rows, dtype=np.int64).reshape(len(rows), key[1])
+
+        return self._memoized((key, inpos, "sld"), key[1], inputs, compute)
 
     def facts(self, key) -> np.ndarray:
         found = self._facts.get(key)
@@ -286,6 +358,8 @@ class KnowledgeBase:
         """
         if key in BUILTINS:
             return self._builtin(key, inpos, inputs)
+        if key in self._topdown:
+            return self._sld_answers(key, inpos, inputs)
         parts = []
         if key in self._fact_rows:
             parts.append(self.facts(key))

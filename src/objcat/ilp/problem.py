@@ -79,6 +79,8 @@ class Settings:
     evalfn: str = "coverage"
     search: str = "bf"
     verbosity: int = 1
+    depth: int = 10
+    searchtime: float = float("inf")
 
     def with_(self, source: str = "settings", **changes) -> Settings:
         known = {f.name: f.type for f in fields(self)}
@@ -99,6 +101,10 @@ def _coerce(name: str, value, source: str):
             raise InputError(source, f"set({name}) must be one of {', '.join(allowed)}, "
                              f"got {value!r}")
         return value
+    if name == "searchtime":
+        if not isinstance(value, int | float) or isinstance(value, bool) or value <= 0:
+            raise InputError(source, f"set(searchtime) must be a number > 0, got {value!r}")
+        return float(value)
     if name == "minacc":
         if not isinstance(value, int | float) or not 0 <= value <= 1:
             raise InputError(source, f"set(minacc) must be in [0, 1], got {value!r}")
@@ -106,14 +112,14 @@ def _coerce(name: str, value, source: str):
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
-              "verbosity": 0}[name]
+              "verbosity": 0, "depth": 1}[name]
     if not isinstance(value, int) or isinstance(value, bool) or value < lowest:
         raise InputError(source, f"set({name}) must be an integer >= {lowest}, got {value!r}")
     return value
 
 
 # settings ALEPH knows that do not change what this learner does
-IGNORED_SETTINGS = {"caching", "record", "recordfile", "thread", "depth", "openlist",
+IGNORED_SETTINGS = {"caching", "record", "recordfile", "thread", "openlist",
                     "explore", "print", "check_useless", "proof_strategy", "lazy_on_cost",
                     "refine", "portray_literals", "test_pos", "test_neg", "train_pos",
                     "train_neg", "samplesize", "prune_defs", "check_redundant"}
@@ -145,6 +151,7 @@ class Problem:
         self.negatives = [_as_term(t, self.source) for t in self.negatives]
         self.modes = [m if isinstance(m, Mode) else parse_mode(m, self.source)
                       for m in self.modes]
+        self.background.depth = self.settings.depth
         self.validate()
 
     @property

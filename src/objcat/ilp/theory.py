@@ -89,12 +89,30 @@ class Theory:
         for rule in self.rules:
             kb.add_clause(rule.head, rule.body)
 
+    @property
+    def needs_sld(self) -> bool:
+        """Recursive, with clauses of invented (helper) predicates, or with heads that
+        take lists apart: answered by depth-bounded SLD resolution, not by joins."""
+        for rule in self.rules:
+            if indicator(rule.head) != self.target:
+                return True
+            args = rule.head.args if isinstance(rule.head, Struct) else ()
+            if any(not isinstance(a, Var) and term_vars(a) for a in args):
+                return True
+            if any(isinstance(lit, Struct | str) and indicator(lit) == self.target
+                   for lit in rule.body):
+                return True
+        return False
+
     def decision(self, kb: KnowledgeBase, examples: Sequence) -> np.ndarray:
         """Per example, the number (1-based) of the first rule that covers it, 0 if none."""
-        rows = kb.intern_examples(examples)
         result = np.zeros(len(examples), dtype=np.int64)
         if not len(examples):
             return result
+        if self.needs_sld or any(indicator(lit) in kb.recursive for r in self.rules
+                                 for lit in r.body if isinstance(lit, Struct | str)):
+            return self._sld_decision(kb, examples, result)
+        rows = kb.intern_examples(examples)
         for k, rule in enumerate(self.rules, 1):
             if indicator(rule.head) != self.target:
                 continue
@@ -104,6 +122,19 @@ class Theory:
             covered = kb.covers(rule.head, rule.body, rows[todo])
             idx = np.flatnonzero(todo)[covered]
             result[idx] = k
+        return result
+
+
+    def _sld_decision(self, kb: KnowledgeBase, examples: Sequence,
+                      result: np.ndarray) -> np.ndarray:
+        from objcat.ilp.sld import proves_with
+        prover = kb.prover([(r.head, r.body) for r in self.rules])
+        for i, atom in enumerate(examples):
+            for k, rule in enumerate(self.rules, 1):
+                if indicator(rule.head) == self.target and \
+                        proves_with(prover, (rule.head, rule.body), atom):
+                    result[i] = k
+                    break
         return result
 
 

@@ -1,0 +1,113 @@
+"""The paper's angle-only data set (its Metagol experiment), made from simulated scans.
+
+Each object of a simulated arena scene becomes one example: the list of its segmented
+planes ordered from the floor up (height of each plane's centroid in the world frame the
+simulator records; a robot knows it from its camera pose), with the ``angle/3`` facts
+between every two planes of the list and nothing else. A staircase's list then reads
+riser, tread, riser, tread, ... (the treads above the camera are not seen), so a
+recursive program can walk it step by step. Staircases carry their number of steps (the
+generator's draw) so that training and test sets can be split by it.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from objcat.experiments.data import ARENA_BUILD, RAMPS, SimulationSpec, simulate_to
+from objcat.io.atomic import atomic_write_text
+from objcat.parallel import Executor
+from objcat.relational.dataset import analyse_scene_file, scene_examples
+from objcat.relational.truth import read_sidecar, sidecar_path
+
+ANGLE_CLASSES = ("staircase", "staircase", "staircase", "step", "box", "wall",
+                 "pitch_ramp", "roll_ramp")
+"""Floor classes drawn for the set: staircases three times as often (to have each
+number of steps 2-7 a few times), the other arena classes as negatives."""
+
+
+@dataclass(frozen=True)
+class AngleExample:
+    cls: str
+    scene: str
+    planes: tuple[str, ...]       # plane ids, lowest centroid first
+    steps: int                    # the staircase's number of steps; 0 for other classes
+
+
+@dataclass
+class AngleData:
+    examples: list[AngleExample]
+    angles: list[tuple[str, str, str]]      # angle(P, Q, Bin) between planes of one example
+
+    def to_json(self) -> dict:
+        return {"examples": [e.__dict__ | {"planes": list(e.planes)} for e in self.examples],
+                "angles": [list(a) for a in self.angles]}
+
+    @classmethod
+    def from_json(cls, data: dict) -> AngleData:
+        return cls([AngleExample(e["cls"], e["scene"], tuple(e["planes"]), e["steps"])
+                    for e in data["examples"]], [tuple(a) for a in data["angles"]])
+
+
+def _scene(index: int, spec: SimulationSpec, folder: Path) -> tuple[list, list]:
+    path = simulate_to(index, spec, folder)
+    planes, facts, truth, _ = analyse_scene_file(str(path), index, ARENA_BUILD)
+    record = read_sidecar(sidecar_path(path))
+    pose = np.asarray(record["camera"]["pose"], dtype=float)
+    steps = {obj["labels"][0] // 10: int(obj.get("params", {}).get("steps", 0))
+             for obj in record["objects"]}
+    height = {p.index: float((pose @ np.append(p.centroid, 1.0))[2]) for p in planes}
+    ids = {p.index: p.id for p in planes}
+    options = replace(ARENA_BUILD, step_subsets=False, step_class=None)
+    examples, angles = [], []
+    angle_of = {(f.args[0], f.args[1]): f.args[2] for f in facts.get("angle")}
+    for example in scene_examples(path.stem, planes, truth, options):
+        order = sorted(example.planes, key=lambda i: (height[i], i))
+        names = tuple(ids[i] for i in order)
+        obj = _owner(planes, truth, example.planes[0])
+        cls = RAMPS.get(example.cls, example.cls)
+        examples.append(AngleExample(cls, path.stem, names,
+                                     steps.get(obj, 0) if cls == "staircase" else 0))
+        for a in names:
+            for b in names:
+                if a != b and (a, b) in angle_of:
+                    angles.append((a, b, str(angle_of[(a, b)])))
+    return [e.__dict__ for e in examples], angles
+
+
+def _owner(planes, truth, index: int) -> int:
+    plane = next(p for p in planes if p.index == index)
+    votes = np.bincount(truth.object_ids[plane.indices])
+    votes[0] = 0
+    return int(np.argmax(votes))
+
+
+def angle_dataset(scenes: int, seed: int, folder: str | Path,
+                  executor: Executor | None = None,
+                  classes: Sequence[str] = ANGLE_CLASSES) -> AngleData:
+    """The angle-only set of ``scenes`` simulated arena scenes (seed ``seed``), cached in
+    ``folder`` (``angles.json``; the scenes in ``folder/scenes``)."""
+    from objcat.experiments.crossval import running
+    folder = Path(folder)
+    spec = SimulationSpec(scenes=scenes, seed=seed, floor_classes=tuple(classes))
+    cache = folder / "angles.json"
+    if cache.is_file():
+        data = json.loads(cache.read_text())
+        if data.get("spec") == spec.to_dict():
+            return AngleData.from_json(data)
+    (folder / "scenes").mkdir(parents=True, exist_ok=True)
+    with running(executor) as ex:
+        results = ex.map(_scene, range(scenes), spec, folder / "scenes",
+                         desc="simulate + segment")
+    examples, angles = [], []
+    for found, pairs in results:
+        examples += [AngleExample(e["cls"], e["scene"], tuple(e["planes"]), e["steps"])
+                     for e in found]
+        angles += pairs
+    data = AngleData(examples, list(dict.fromkeys(angles)))
+    atomic_write_text(cache, json.dumps({"spec": spec.to_dict(), **data.to_json()}) + "\n")
+    return data
