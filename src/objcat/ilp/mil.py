@@ -262,8 +262,9 @@ def _check_examples(problem: Problem) -> None:
 
 
 def learn(problem: Problem, metarules: Sequence[Metarule], *, max_clauses: int | None = None,
-          on_level: Callable[[int], None] | None = None) -> MILResult:
-    """The smallest program (in clauses) that proves every positive and at most
+          uncovered: int = 0, on_level: Callable[[int], None] | None = None) -> MILResult:
+    """The smallest program (in clauses, at most ``clauselength``) that proves every
+    positive (but ``uncovered`` of them, which no proof reaches) and at most
     ``settings.noise`` negatives; see the module docstring."""
     _check_examples(problem)
     settings = problem.settings
@@ -283,7 +284,7 @@ def learn(problem: Problem, metarules: Sequence[Metarule], *, max_clauses: int |
             mi.signature = [problem.target]
             if on_level is not None:
                 on_level(n)
-            found = _search(mi, positives, negatives, settings.noise, best)
+            found = _search(mi, positives, negatives, settings.noise, best, uncovered)
             if found is not None:
                 break
         else:
@@ -303,33 +304,56 @@ def learn(problem: Problem, metarules: Sequence[Metarule], *, max_clauses: int |
 
 
 def _search(mi: MetaInterpreter, positives: list, negatives: list, noise: int,
-            best: _Best) -> list | None:
+            best: _Best, uncovered: int = 0) -> list | None:
     """Prove the positives in order (an explicit stack of proof generators, so that
     backtracking into an earlier example needs no deep recursion); the first program
-    covering at most ``noise`` negatives."""
+    covering at most ``noise`` negatives. A positive that has no proof under the
+    program so far (and no proof that extends it) may be left out, at most
+    ``uncovered`` of them; a positive that has a proof is never left out."""
     b = Bindings()
     stack = [mi.prove_one(positives[0], b, mi.depth)]
+    proved = [False]
+    skipped = 0
+    counts: dict = {}
     while stack:
         try:
             next(stack[-1])
+            if proved[-1] is not None:
+                proved[-1] = True
         except StopIteration:
             stack.pop()
+            was_proved = proved.pop()
+            if was_proved is None:
+                skipped -= 1
+            elif not was_proved and skipped < uncovered:
+                stack.append(_skip())
+                proved.append(None)
+                skipped += 1
             continue
-        if len(stack) > best.proved:
-            best.proved, best.negatives = len(stack), 1 << 30
-            best.program = mi.clauses(b)
+        done = len(stack) - skipped
+        if len(stack) == len(positives) or done > best.proved:
+            clauses = mi.clauses(b)
+        if done > best.proved:
+            best.proved, best.negatives, best.program = done, 1 << 30, clauses
         if len(stack) < len(positives):
             stack.append(mi.prove_one(positives[len(stack)], b, mi.depth))
+            proved.append(False)
             continue
-        clauses = mi.clauses(b)
-        covered = _count(mi, clauses, negatives, noise)
-        if covered < best.negatives:
+        key = tuple(map(repr, clauses))
+        covered = counts.get(key)
+        if covered is None:
+            covered = counts[key] = _count(mi, clauses, negatives, noise)
+        if done == best.proved and covered < best.negatives:
             best.negatives, best.program = covered, clauses
         if covered <= noise:
             for gen in stack:
                 gen.close()
             return clauses
     return None
+
+
+def _skip() -> Iterator[None]:
+    yield None
 
 
 def _count(mi: MetaInterpreter, clauses: list, examples: list, stop: int) -> int:
