@@ -77,17 +77,20 @@ class Size:
     mosd_folds: int
     objects: tuple[int, int] = (2, 4)
     floor_classes: tuple[str, ...] | None = None
+    angle_scenes: int = 100
+    """Scenes of the recursion experiment's angle-only data set."""
 
 
 SIZES = {
     "small": Size(scenes=12, folds=3, noise=2, instance_scenes=10, instances=2,
                   mosd_scenes=(0, 1, 2, 3, 33, 34, 35, 36), mosd_folds=2,
-                  objects=(3, 4)),
+                  objects=(3, 4), angle_scenes=24),
     "full": Size(scenes=440, folds=10, noise=10, instance_scenes=120, instances=3,
                  mosd_scenes=None, mosd_folds=10),
     "demo": Size(scenes=10, folds=2, noise=2, instance_scenes=8, instances=2,
                  mosd_scenes=(0, 1, 33, 34), mosd_folds=2, objects=(3, 4),
-                 floor_classes=("staircase", "staircase", "step", "wall", "box")),
+                 floor_classes=("staircase", "staircase", "step", "wall", "box"),
+                 angle_scenes=24),
 }
 
 
@@ -449,9 +452,19 @@ def mosd(ctx: Context) -> Outcome:
     return Outcome(report, {"examples": len(labels), "scenes": len(files), **results})
 
 
+def recursion(ctx: Context) -> Outcome:
+    """The paper's Metagol experiment (:mod:`objcat.experiments.recursion`)."""
+    from objcat.experiments import recursion as rec
+    report = Report("Recursion: meta-interpretive learning vs the ALEPH-style learner")
+    results = rec.run(ctx.out, ctx.size.angle_scenes, ctx.size.folds, ctx.seed, ctx.datasets,
+                      ctx.executor, report)
+    return Outcome(report, results)
+
+
 EXPERIMENTS: dict[str, Callable[[Context], Outcome]] = {
     "noise": noise, "background": background, "ablation": ablation,
-    "robustness": robustness, "nonrelational": nonrelational, "mosd": mosd}
+    "robustness": robustness, "nonrelational": nonrelational, "mosd": mosd,
+    "recursion": recursion}
 
 
 def run_experiment(name: str, out: str | os.PathLike[str], size: str = "small", seed: int = 0,

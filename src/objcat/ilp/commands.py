@@ -92,6 +92,8 @@ def run_learn(args: argparse.Namespace) -> int:
             theory.add_to(problem.background)
     for concept in args.concept:
         problem.reuse_concept(concept)
+    for note in problem.notes:
+        print(f"objcat learn: warning: {note}", file=sys.stderr)
     if args.method == "mil":
         return _run_mil(problem, args)
     if args.metarules is not None:
@@ -109,6 +111,9 @@ def run_learn(args: argparse.Namespace) -> int:
         theory = induce(problem, show)
     seconds = time.perf_counter() - start
     theory.write(args.out)
+    if problem.settings.good and problem.settings.goodfile:
+        good = Theory(theory.target, theory.good)
+        good.write(problem.settings.goodfile)
     _print_theory(problem, theory, seconds, args)
     return 0
 
@@ -133,6 +138,8 @@ def _print_theory(problem: Problem, theory: Theory, seconds: float,
         print_json({"rules": [{"clause": r.clause, "pos": r.pos, "neg": r.neg}
                               for r in theory.rules],
                     "seconds": round(seconds, 4), "nodes": theory.nodes, **(extra or {})})
+    elif problem.settings.verbosity == 0:
+        print(f"wrote {args.out}")
     else:
         print(f"[theory] {problem.target[0]}/{problem.target[1]}: {len(theory.rules)} rules, "
               f"{theory.nodes} nodes, {seconds:.2f} s")

@@ -26,6 +26,7 @@ from __future__ import annotations
 import bisect
 import gc
 import heapq
+import time
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -190,13 +191,14 @@ def acceptable(settings: Settings, p: int, n: int) -> bool:
 
 
 @njit(cache=True)
-def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget):
+def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget, margin=0.0):
     """The search's verdict on a node's children (``counts``: their P, N), in order.
 
     Child i (of the first ``budget``) becomes the best clause when it is acceptable and
     beats ``best``, and is kept open when it may still be refined into a better one than
-    the best so far. Returns the index of the last new best (-1: none), the children kept
-    open, and every child's score.
+    the best so far (with ``margin`` > 0, ALEPH's ``explore``: when it may equal it).
+    Returns the index of the last new best (-1: none), the children kept open, and every
+    child's score.
     """
     top = -1
     keep = np.empty(min(len(counts), budget), dtype=np.int64)
@@ -208,7 +210,8 @@ def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget):
         scores[i] = s
         if _beats(ev, p, n, length, noise, minpos, minacc, best):
             top, best = i, s
-        if length < maxlen and n > 0 and p >= minpos and _score(ev, p, 0, length + 1) > best:
+        if length < maxlen and n > 0 and p >= minpos and \
+                _score(ev, p, 0, length + 1) > best - margin:
             keep[kept] = i
             kept += 1
     return top, keep[:kept], scores
@@ -234,7 +237,7 @@ def _most_negatives(ev, p, length, noise, minpos, minacc, best):
 
 @njit(cache=True)
 def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, minpos,
-           minacc, best, budget):
+           minacc, best, budget, margin=0.0):
     """``count_hits`` and ``_decide`` in one pass that counts only what the verdict needs.
 
     Rows come grouped by example, positives first (else status -2: use the two-step
@@ -277,7 +280,8 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
     for i in range(n):
         s = specs[kids[i]]
         p, t = scan_hits(m, rows, after, 0, split, s, data, total)
-        opens = length < maxlen and p >= minpos and _score(ev, p, 0, length + 1) > best
+        opens = length < maxlen and p >= minpos and \
+            _score(ev, p, 0, length + 1) > best - margin
         most = total if opens else _most_negatives(ev, p, length, noise, minpos, minacc, best)
         if most < 0:
             continue            # neither the best nor kept open, whatever its negatives
@@ -286,7 +290,7 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
             continue            # stopped early: not the best, not kept open
         if _beats(ev, p, q, length, noise, minpos, minacc, best):
             top, top_p, top_n, best = i, p, q, _score(ev, p, q, length)
-        if opens and q > 0 and _score(ev, p, 0, length + 1) > best:
+        if opens and q > 0 and _score(ev, p, 0, length + 1) > best - margin:
             keep[kept, 0], keep[kept, 1], keep[kept, 2] = i, p, q
             scores[kept] = _score(ev, p, q, length)
             kept += 1
@@ -300,6 +304,7 @@ class SearchResult:
     neg: int
     score: float
     nodes: int
+    good: tuple = ()               # set(good, true): every new best (body, P, N) in order
 
 
 def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.ndarray,
@@ -333,6 +338,11 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     outputs = [mask(lit.outputs) for lit in lits]
     tables = _TableCache(kb, root, lits, need, is_pos, inputs, outputs,
                          {} if composites is None else composites)
+    margin = tables.margin = 1e-9 if settings.explore else 0.0
+    deadline = None if settings.searchtime == float("inf") else \
+        time.perf_counter() + settings.searchtime
+    openlist = settings.openlist
+    good: list = []
     best = SearchResult(None, 1, 0, score(ev, 1, 0, 1), 0)
     hit = np.zeros(n_ex, dtype=bool)
     hit[root.m[:, 0]] = True
@@ -341,6 +351,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     nodes = 1
     if acceptable(settings, p, n) and score(ev, p, n, 1) > best.score:
         best = SearchResult((), p, n, score(ev, p, n, 1), nodes)
+        good.append(((), p, n))
 
     bf = settings.search == "bf"
     first = score(ev, p, n, 1)
@@ -350,8 +361,11 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     minacc, budget = float(settings.minacc), settings.nodes
     refinements: dict[tuple[int, int], tuple[np.ndarray, list[int]]] = {}
     while heap and nodes < budget:
+        if deadline is not None and time.perf_counter() > deadline:
+            break                                  # set(searchtime, T): keep the best so far
         _, _, _, length, body, bound, p, n = heapq.heappop(heap)
-        if n == 0 or p < settings.minpos or score(ev, p, 0, length + 1) <= best.score:
+        if n == 0 or p < settings.minpos or \
+                score(ev, p, 0, length + 1) <= best.score - margin:
             continue
         start = body[-1] + 1 if body else 0
         found = refinements.get((start, bound))
@@ -366,22 +380,28 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
         verdict = tables.judge(body, children, rules)
         if verdict is None:
             counts = tables.child_counts(body, children)
-            top, keep, scores = _decide(counts, *rules)
+            top, keep, scores = _decide(counts, *rules, margin)
             pn, scores = counts.tolist(), scores.tolist()
             verdict = (top, *pn[max(top, 0)], [(i, scores[i], *pn[i]) for i in keep.tolist()])
         top, cp, cn, kept = verdict
         if top >= 0:
             best = SearchResult(body + (kids[top],), cp, cn, score(ev, cp, cn, clen),
                                 nodes + top + 1)
+            good.append((best.body, cp, cn))
         for i, sc, kp, kn in kept:
             k = kids[i]
             order = (clen, -sc) if bf else (-sc, clen)
             heapq.heappush(heap, (*order, tie, clen, body + (k,), bound | outputs[k], kp, kn))
             tie += 1
+        if len(heap) > openlist:                   # set(openlist, W): a beam of W
+            heap = heapq.nsmallest(int(openlist), heap)
+            heapq.heapify(heap)
         nodes += min(len(kids), budget - nodes)
         if on_node is not None:
             on_node(nodes)
     best.nodes = nodes
+    if settings.good:
+        best.good = tuple(good)
     return best
 
 
@@ -425,6 +445,7 @@ class _TableCache:
         self.selected_rows = 0
         self.starts: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
         self.keeps: dict[tuple, frozenset] = {}     # per table: deferred literals' inputs
+        self.margin = 0.0                           # > 0: ALEPH's explore
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
@@ -595,7 +616,8 @@ class _TableCache:
                 specs = specs[children]
                 specs[at] = composites
             status, top, p, n, keep, scores, rows = _judge(
-                scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules)
+                scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules,
+                self.margin)
             if status != -1:
                 break
             for k in plain:
@@ -852,9 +874,14 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
     rules: list[Rule] = []
     total_nodes = 0
     composites: dict = {}     # valid for every search: their examples only shrink
+    rng = np.random.default_rng(0)
+    good: list[Rule] = []
     while remaining.any():
-        first = int(np.flatnonzero(remaining)[0])
-        bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
+        left_ids = np.flatnonzero(remaining)
+        seeds = [int(left_ids[0])]
+        if settings.samplesize > 0 and len(left_ids) > 1:   # ALEPH's samplesize: best of k
+            seeds = sorted(rng.choice(left_ids, min(settings.samplesize, len(left_ids)),
+                                      replace=False).tolist())
         active = np.r_[remaining, np.ones(len(neg), bool)]
         done, left, shown = total_nodes, int(remaining.sum()), [0]
 
@@ -863,9 +890,20 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
                 shown[0] = n // 200
                 on_event(InduceEvent(len(rules), left, len(pos), done + n))
 
-        found = search(kb, bottom, everything[active], is_pos[active], settings,
-                       report if on_event is not None else None, composites)
-        total_nodes += found.nodes
+        chosen = None
+        for first in seeds:
+            bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
+            found = search(kb, bottom, everything[active], is_pos[active], settings,
+                           report if on_event is not None else None, composites)
+            total_nodes += found.nodes
+            if found.body is not None and found.score < settings.minscore:
+                found.body = None                  # ALEPH's minscore: not acceptable
+            if chosen is None or (found.body is not None and (
+                    chosen[1].body is None or found.score > chosen[1].score)):
+                chosen = (first, found, bottom)
+            good += [Rule.make(bottom.head, tuple(bottom.literals[k].literal for k in b))
+                     .with_cover(gp, gn) for b, gp, gn in found.good]
+        first, found, bottom = chosen
         if found.body is None:
             head, body = problem.positives[first], ()
         else:
@@ -880,4 +918,4 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
         rules.append(rule)
         if on_event is not None:
             on_event(InduceEvent(len(rules), int(remaining.sum()), len(pos), total_nodes, rule))
-    return Theory(problem.target, tuple(rules), nodes=total_nodes)
+    return Theory(problem.target, tuple(rules), nodes=total_nodes, good=tuple(good))

@@ -144,18 +144,22 @@ metarule(identity1, [P,Q], [P,A], [[Q,A]]).
 metarule(curry1, [P,Q,C], [P,A], [[Q,A,C]]).
 metarule(list_base, [P,Q], [P,[A,B,C]], [[Q,A,B,C]]).
 metarule(list_tailrec, [P,Q], [P,[A,B,C|D]], [[Q,A,B,C],[P,[C|D]]]).
+metarule(list_tailrec1, [P,Q], [P,[A,B,C|D]], [[Q,A,B,C],[P,[B,C|D]]]).
 metarule(list_base2, [P,Q], [P,[A,B]], [[Q,A,B]]).
 metarule(list_tailrec2, [P,Q], [P,[A,B|C]], [[Q,A,B],[P,[B|C]]]).
 metarule(fork_curry, [P,Q,R,C,D], [P,A,B,E], [[Q,A,B,C],[R,A,E,D]]).
+metarule(curry_ends, [P,Q,C], [P,A,B,E], [[Q,A,E,C]]).
 """
 """The library. ``list_base``/``list_tailrec`` are the paper's staircase recursion
-(a window of three list elements, the next window starting at its last element);
-``fork_curry`` joins two binary relations with constants on a shared first element
-(``p(A,B,C) :- angle(A,B,'90+-15'), angle(A,C,'0+-15')``)."""
+(a window of three list elements, the next window starting at its last element),
+``list_tailrec1`` slides the window by one element; ``fork_curry`` joins two binary
+relations with constants on a shared first element (``p(A,B,C) :- angle(A,B,'90+-15'),
+angle(A,C,'0+-15')``), ``curry_ends`` relates a window's ends (``p(A,B,C) :-
+angle(A,C,'0+-15')``)."""
 
 LIBRARY: dict[str, Metarule] = {m.name: m for m in parse_metarules(LIBRARY_TEXT, "library")}
 DYADIC = ("identity", "inverse", "chain", "tailrec", "precon", "postcon", "curry")
-LISTS = ("list_base", "list_tailrec", "fork_curry")
+LISTS = ("list_base", "list_tailrec", "list_tailrec1", "fork_curry", "curry_ends")
 
 
 def library(names: Sequence[str], source: str = "--metarules") -> list[Metarule]:

@@ -81,6 +81,13 @@ class Settings:
     verbosity: int = 1
     depth: int = 10
     searchtime: float = float("inf")
+    minscore: float = -1e10
+    explore: bool = False
+    caching: bool = False
+    openlist: float = float("inf")
+    samplesize: int = 0
+    good: bool = False
+    goodfile: str = ""
 
     def with_(self, source: str = "settings", **changes) -> Settings:
         known = {f.name: f.type for f in fields(self)}
@@ -95,6 +102,29 @@ class Settings:
 
 
 def _coerce(name: str, value, source: str):
+    if name in BOOLEAN_SETTINGS:
+        if isinstance(value, bool):
+            return value
+        if value not in ("true", "false"):
+            raise InputError(source, f"set({name}) must be true or false, got {value!r}")
+        return value == "true"
+    if name == "goodfile":
+        if not isinstance(value, str):
+            raise InputError(source, f"set(goodfile) must be a file name, got {value!r}")
+        return value
+    if name == "openlist":
+        if isinstance(value, int | float) and not isinstance(value, bool) and value >= 1e10:
+            return float("inf")
+        if value in ("inf", float("inf")):
+            return float("inf")
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise InputError(source, f"set(openlist) must be an integer >= 1 or inf, got "
+                             f"{value!r}")
+        return value
+    if name == "minscore":
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise InputError(source, f"set(minscore) must be a number, got {value!r}")
+        return float(value)
     if name in ("evalfn", "search"):
         allowed = EVALFNS if name == "evalfn" else SEARCHES
         if value not in allowed:
@@ -112,17 +142,30 @@ def _coerce(name: str, value, source: str):
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
-              "verbosity": 0, "depth": 1}[name]
+              "verbosity": 0, "depth": 1, "samplesize": 0}[name]
     if not isinstance(value, int) or isinstance(value, bool) or value < lowest:
         raise InputError(source, f"set({name}) must be an integer >= {lowest}, got {value!r}")
     return value
 
 
-# settings ALEPH knows that do not change what this learner does
-IGNORED_SETTINGS = {"caching", "record", "recordfile", "thread", "openlist",
-                    "explore", "print", "check_useless", "proof_strategy", "lazy_on_cost",
-                    "refine", "portray_literals", "test_pos", "test_neg", "train_pos",
-                    "train_neg", "samplesize", "prune_defs", "check_redundant"}
+BOOLEAN_SETTINGS = ("explore", "caching", "good")
+
+# every setting of ALEPH's manual (its set_def/6 table, Aleph 5)
+ALEPH_SETTINGS = frozenset("""
+abduce best cache_clauselength caching check_redundant check_good check_useless classes
+clauselength_distribution clauselength clauses condition confidence construct_bottom depth
+evalfn explore good goodfile gsamplesize i interactive language lazy_negs
+lazy_on_contradiction lazy_on_cost lookahead m max_abducibles max_features minacc mingain
+minpos minposfrac minscore moves newvars nodes noise nreduce_bottom openlist
+optimise_clauses permute_bottom portray_examples portray_hypothesis portray_literals
+portray_search print prior proof_strategy prooftime prune_tree recordfile record refineop
+refine resample rls_type rulefile samplesize scs_percentile scs_prob scs_sample search
+searchstrat searchtime skolemvars splitvars stage store_bottom subsample subsamplesize
+temperature test_neg test_pos threads train_neg train_pos tree_type tries typeoverlap
+uniform_sample updateback verbosity version walk""".split())
+IGNORED_SETTINGS = ALEPH_SETTINGS - {f.name for f in fields(Settings)}
+"""ALEPH's settings that do not change what this learner does: read, and each named in
+one warning (``Problem.notes``)."""
 
 
 @dataclass
@@ -140,6 +183,8 @@ class Problem:
     settings: Settings = field(default_factory=Settings)
     determinations: Sequence[tuple[tuple[str, int], tuple[str, int]]] = ()
     source: str = "problem"
+    notes: Sequence[str] = ()
+    """Warnings for the user (ALEPH settings read but without effect here)."""
 
     def __post_init__(self):
         if not isinstance(self.background, KnowledgeBase):
@@ -238,11 +283,12 @@ class Problem:
         if not f.exists():
             raise InputError(f, "no such file (the positive examples)")
         kb = KnowledgeBase()
-        modes, dets, values = read_background(read_file(b), kb, str(b))
+        notes: list[str] = []
+        modes, dets, values = read_background(read_file(b), kb, str(b), notes)
         negatives = _examples(n) if n.exists() else []
         base = Settings().with_(str(b), **values)
         return cls(kb, _examples(f), negatives, modes, base.with_("options", **settings),
-                   dets, str(b))
+                   dets, str(b), notes)
 
     @classmethod
     def from_dataset(cls, folder: str | os.PathLike[str], target: str, *,
@@ -279,8 +325,10 @@ class Problem:
                    source)
 
 
-def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: str):
-    """Load a ``.b`` file's clauses into ``kb``; return (modes, determinations, settings)."""
+def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: str,
+                    notes: list[str] | None = None):
+    """Load a ``.b`` file's clauses into ``kb``; return (modes, determinations, settings).
+    ALEPH settings without effect here are named once each in ``notes``."""
     modes, dets, values = [], [], {}
     for clause in clauses:
         where = f"{source}:{clause.line}:{clause.col}"
@@ -299,9 +347,13 @@ def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: st
                 kb.declare(_pred_ind(spec, where))
         elif name == "set" and len(args) == 2:
             key, value = args
-            if key not in IGNORED_SETTINGS:
-                if key not in {fl.name for fl in fields(Settings)}:
-                    raise InputError(where, f"unknown setting {format_term(key)}")
+            if key in IGNORED_SETTINGS:
+                note = f"{where}: ALEPH setting {key} is read but has no effect in objcat"
+                if notes is not None and not any(f" setting {key} " in n for n in notes):
+                    notes.append(note)
+            elif key not in {fl.name for fl in fields(Settings)}:
+                raise InputError(where, f"unknown setting {format_term(key)}")
+            else:
                 values[key] = _coerce(key, value, where)
     return modes, dets, values
 

@@ -67,6 +67,9 @@ class Theory:
     target: tuple[str, int]
     rules: tuple[Rule, ...]
     nodes: int = 0
+    good: tuple[Rule, ...] = ()
+    """With ALEPH's ``set(good, true)``: every clause that became a search's best, with
+    its counts on that search's examples (``goodfile`` writes them)."""
 
     @property
     def general_rules(self) -> tuple[Rule, ...]:
