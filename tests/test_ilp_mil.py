@@ -234,3 +234,23 @@ def test_cli_learns_and_classifies_with_mil(tmp_path, capsys):
                  "--out", str(tmp_path / "x.pl")]) == 2
     err = capsys.readouterr().err
     assert f"{bad}:" in err and "Traceback" not in err
+
+
+def test_engine_covers_clauses_with_list_heads_as_swi_would():
+    """The scene pipeline asks kb.covers rule by rule with the theory in the background."""
+    rng = np.random.default_rng(5)
+    facts, examples = _stair_facts(rng, 40)
+    kb = KnowledgeBase()
+    for fact in facts:
+        kb.add_fact(fact)
+    theories = parse_theory(STAIRS)
+    for theory in theories:
+        theory.add_to(kb)
+    assert ("staircase", 1) in kb.recursive
+    target = next(t for t in theories if t.target == ("staircase", 1))
+    rows = kb.intern_examples(examples)
+    by_rule = np.zeros(len(examples), bool)
+    for rule in target.rules:
+        by_rule |= kb.covers(rule.head, rule.body, rows)
+    assert by_rule.tolist() == (target.decision(kb, examples) > 0).tolist()
+    assert by_rule.tolist() == STAIRS_TRUTH(kb, examples)

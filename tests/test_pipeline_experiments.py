@@ -134,6 +134,18 @@ def test_experiment_small_writes_report(name, tmp_path, cache):
     assert results["experiment"] == name and outcome.results
 
 
+@pytest.mark.slow
+def test_recursion_experiment_small(tmp_path, cache):
+    outcome = run_experiment("recursion", tmp_path, "small", seed=0, cache=cache)
+    results = outcome.results
+    assert results["examples"] > 20 and results["staircases"] >= 3
+    assert {"mil", "aleph", "program", "invented", "swi_agrees"} <= set(results)
+    assert "accuracy" in results["mil"] and "accuracy" in results["aleph"]
+    assert results["swi_agrees"] in (True, None)
+    assert (tmp_path / "recursion_steps.png").is_file()
+    assert "Recursion" in (tmp_path / "report.md").read_text()
+
+
 def test_noise_report_prints_rules_and_is_reproducible(tmp_path, cache):
     run_experiment("noise", tmp_path / "a", "small", seed=0, cache=cache)
     run_experiment("noise", tmp_path / "b", "small", seed=0, cache=cache)

@@ -27,7 +27,7 @@ from sklearn.model_selection import StratifiedKFold
 
 from objcat.experiments.angles import AngleData, angle_dataset
 from objcat.experiments.crossval import Counts
-from objcat.experiments.report import Report
+from objcat.experiments.report import Report, plot_metric
 from objcat.ilp import KnowledgeBase, Problem, Settings, Theory, induce
 from objcat.ilp.metarules import LISTS, library
 from objcat.ilp.mil import learn
@@ -115,9 +115,9 @@ def run(out: Path, scenes: int, folds: int, seed: int, cache: Path, executor=Non
             decided = theory.decision(kb, [examples[i] for i in test]) > 0
             predicted[name][test] = decided
             results[name].append(Counts.of(truth[test], decided))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     final = learn_mil(problem(kb, data, np.arange(len(truth))))
-    final_seconds = time.perf_counter() - start
+    final_seconds, final_cpu = time.perf_counter() - start, time.process_time() - cpu
     agree = swi_agrees(data, final.theory, examples)
     outcome = {
         "examples": len(truth), "staircases": int(truth.sum()), "folds": folds,
@@ -127,10 +127,18 @@ def run(out: Path, scenes: int, folds: int, seed: int, cache: Path, executor=Non
                           _rates(data, predicted["aleph"], np.arange(len(truth)))),
         "program": [r.clause for r in final.theory.rules],
         "invented": list(final.invented), "learn_seconds": round(final_seconds, 3),
+        "learn_cpu_seconds": round(final_cpu, 3), "exhausted": final.exhausted,
         "swi_agrees": agree,
     }
     if report is not None:
         _report(report, outcome, final.theory)
+        steps = {name: {f"{s} steps": (hit / max(total, 1), 0.0) for s in range(2, 8)
+                        for hit, total in [outcome[name]["steps"][f"{s}/3+ planes"]]}
+                 for name in ("mil", "aleph")}
+        plot_metric({"MIL": steps["mil"], "ALEPH-style": steps["aleph"]},
+                    out / "recursion_steps.png", "staircases recognised (%)")
+        report.image("recursion_steps.png", "Test-fold staircases (3+ planes) recognised, "
+                     "by number of steps; trained on 2-4 steps")
     return outcome
 
 
@@ -185,6 +193,7 @@ def _report(report: Report, outcome: dict, theory: Theory) -> None:
     report.table(rows, ["steps", "MIL (3+ planes)", "MIL (all)", "ALEPH (3+ planes)",
                         "ALEPH (all)"])
     report.text(f"Program learned from all examples in {outcome['learn_seconds']} s "
+                f"({outcome['learn_cpu_seconds']} CPU s) "
                 f"(invented: {', '.join(outcome['invented']) or 'none'}; SWI-Prolog "
                 f"agrees on every example: {outcome['swi_agrees']}):")
     report.rules(theory)

@@ -591,7 +591,15 @@ class KnowledgeBase:
         return table
 
     def covers(self, head, body: Sequence, examples: np.ndarray) -> np.ndarray:
-        """Boolean mask: which examples (interned head-argument rows) the clause proves."""
+        """Boolean mask: which examples (interned head-argument rows) the clause proves.
+        A head that takes a list apart (``p([A,B|C])``) is proved by SLD resolution."""
+        args = head.args if isinstance(head, Struct) else ()
+        if any(not isinstance(a, Var) and _has_var(a) for a in args):
+            from objcat.ilp.sld import proves_with
+            prover, term = self.prover(), self.symbols.term
+            return np.array([proves_with(prover, (head, tuple(body)), Struct(
+                head.functor, tuple(term(int(i)) for i in row))) for row in examples],
+                dtype=bool).reshape(len(examples))
         table = self.head_table(head, examples)
         for lit in body:
             if not len(table):

@@ -380,7 +380,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
         verdict = tables.judge(body, children, rules)
         if verdict is None:
             counts = tables.child_counts(body, children)
-            top, keep, scores = _decide(counts, *rules, margin)
+            top, keep, scores = _decide(counts, *rules, *((margin,) if margin else ()))
             pn, scores = counts.tolist(), scores.tolist()
             verdict = (top, *pn[max(top, 0)], [(i, scores[i], *pn[i]) for i in keep.tolist()])
         top, cp, cn, kept = verdict
@@ -615,9 +615,9 @@ class _TableCache:
                 at, composites, kids, plain = plan
                 specs = specs[children]
                 specs[at] = composites
+            extra = (self.margin,) if self.margin else ()    # explore only: same call else
             status, top, p, n, keep, scores, rows = _judge(
-                scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules,
-                self.margin)
+                scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules, *extra)
             if status != -1:
                 break
             for k in plain:

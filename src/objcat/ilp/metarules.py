@@ -159,7 +159,7 @@ angle(A,C,'0+-15')``)."""
 
 LIBRARY: dict[str, Metarule] = {m.name: m for m in parse_metarules(LIBRARY_TEXT, "library")}
 DYADIC = ("identity", "inverse", "chain", "tailrec", "precon", "postcon", "curry")
-LISTS = ("list_base", "list_tailrec", "list_tailrec1", "fork_curry", "curry_ends")
+LISTS = ("list_base", "list_tailrec", "list_tailrec1", "curry_ends", "fork_curry")
 
 
 def library(names: Sequence[str], source: str = "--metarules") -> list[Metarule]:

@@ -119,14 +119,20 @@ class RulesClassifier:
         if not paths:
             raise InputError("rules", "no rules file given")
         self.theories: dict[str, Theory] = {}
+        self.helpers: list[Theory] = []    # invented predicates a class's rules call
         sources = {}
-        for path in paths:
-            for theory in read_theory(path):
-                if theory.target[0] in self.theories:
-                    raise InputError(path, f"a second theory for class {theory.target[0]!r}")
-                self.theories[theory.target[0]] = theory
-                sources[theory.target[0]] = path
-        heads = {t.target for t in self.theories.values()}
+        read = [(path, theory) for path in paths for theory in read_theory(path)]
+        called = {indicator(lit) for _, t in read for r in t.rules for lit in r.body
+                  if isinstance(lit, Struct | str) and not isinstance(lit, int | float)}
+        for path, theory in read:
+            if theory.target[1] != 1 and theory.target in called:
+                self.helpers.append(theory)
+                continue
+            if theory.target[0] in self.theories:
+                raise InputError(path, f"a second theory for class {theory.target[0]!r}")
+            self.theories[theory.target[0]] = theory
+            sources[theory.target[0]] = path
+        heads = {t.target for t in self.theories.values()} | {t.target for t in self.helpers}
         for cls, theory in self.theories.items():
             check_theory(theory, sources[cls], heads)
         self.rules = paths
@@ -161,7 +167,7 @@ class RulesClassifier:
                 kb.declare(key)  # a predicate without facts in this frame fails, no error
             for fact in describe_planes(planes, self.description):
                 kb.add_fact(Struct(fact.pred, fact.args) if fact.args else fact.pred)
-            for theory in self.theories.values():  # one class's rules may use another's
+            for theory in [*self.theories.values(), *self.helpers]:  # rules may use others'
                 theory.add_to(kb)
             self._frame = (cloud, kb, planes)
         return self._frame[1], self._frame[2]
