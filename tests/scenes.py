@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
-from objcat.sensors.intrinsics import Intrinsics
 
 KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
 FLOOR, FACE_X, FACE_Z, TOP = 1, 20, 21, 22

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from objcat.camera import Intrinsics
 from objcat.cli import main
 from objcat.cloud import Cloud
 from objcat.io.pcd import encode_pcd, write_pcd
-from objcat.sensors.intrinsics import Intrinsics
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:

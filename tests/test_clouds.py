@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.clouds import read_cloud, write_cloud
 from objcat.io.ply import FORMATS, encode_ply
-from objcat.sensors.intrinsics import Intrinsics
 
 CAMERA = Intrinsics(64, 48, 52.5, 52.5, 31.5, 23.5)
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scenes import FACE_X, FACE_Z, FLOOR, box_on_floor
 
+from objcat.camera import Intrinsics
 from objcat.errors import InputError
 from objcat.geometry.normals import knn_normals, organized_normals, organized_surfels_and_curvature
-from objcat.sensors.intrinsics import Intrinsics
 
 CAMERA = Intrinsics(320, 240, 262.5, 262.5, 159.5, 119.5)
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.pcd import read_pcd
-from objcat.sensors.intrinsics import Intrinsics
 from objcat.sensors.organize import organize, virtual_intrinsics
 
 KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)

@@ -16,6 +16,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from objcat.camera import Intrinsics
 from objcat.cli import main
 from objcat.cloud import Cloud
 from objcat.errors import InputError
@@ -42,7 +43,6 @@ from objcat.segment.support import (
     ransac_plane,
     support_plane,
 )
-from objcat.sensors.intrinsics import Intrinsics
 
 KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
 

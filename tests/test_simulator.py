@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from objcat.camera import Intrinsics
 from objcat.errors import InputError
 from objcat.geometry.mesh import Mesh
 from objcat.scenes.generate import camera_pose
 from objcat.scenes.shapes import box
-from objcat.sensors.intrinsics import Intrinsics
 from objcat.sensors.noise import Surface
 from objcat.sensors.presets import SENSORS, get_sensor
 from objcat.sensors.simulator import look_at, mosd_labels, render

@@ -17,7 +17,14 @@ from objcat.threads import limit_numba  # noqa: E402
 
 limit_numba()  # one thread per Dask worker process, as OMP_NUM_THREADS says (objcat.threads)
 
-from objcat.cloud import Cloud  # noqa: E402
+from typing import TYPE_CHECKING  # noqa: E402
+
 from objcat.errors import InputError, ObjcatError  # noqa: E402
+from objcat.lazy import lazy_exports  # noqa: E402
+
+if TYPE_CHECKING:
+    from objcat.cloud import Cloud
 
 __all__ = ["Cloud", "InputError", "ObjcatError", "__version__"]
+
+__getattr__, __dir__ = lazy_exports(__name__, {"Cloud": "objcat.cloud"})

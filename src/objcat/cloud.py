@@ -14,8 +14,8 @@ from types import MappingProxyType
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.errors import InputError
-from objcat.sensors.intrinsics import Intrinsics
 
 
 @dataclass(frozen=True, eq=False)

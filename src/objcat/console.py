@@ -9,10 +9,12 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Iterable, Sequence
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
-from tqdm import tqdm
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 T = TypeVar("T")
 
@@ -62,6 +64,8 @@ def print_table(rows: Sequence[Sequence[Any]], headers: Sequence[str]) -> None:
 
 def progress(iterable: Iterable[T], desc: str, total: int | None = None) -> Iterable[T]:
     """A tqdm progress bar on a terminal (stderr), nothing when piped."""
+    from tqdm import tqdm
+
     return tqdm(iterable, desc=desc, total=total, disable=not sys.stderr.isatty(),
                 file=sys.stderr, leave=False, dynamic_ncols=True)
 
@@ -69,5 +73,7 @@ def progress(iterable: Iterable[T], desc: str, total: int | None = None) -> Iter
 def counter(desc: str, total: int) -> tqdm:
     """A progress bar advanced by hand (``update(n)``, ``close()``): for results that
     arrive out of order, e.g. from a cluster. Quiet when not on a terminal."""
+    from tqdm import tqdm
+
     return tqdm(desc=desc, total=total, disable=not sys.stderr.isatty(), file=sys.stderr,
                 leave=False, dynamic_ncols=True)

@@ -10,12 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.console import print_table
-from objcat.io.clouds import write_cloud
-from objcat.io.commands import picture_of, summarise
-from objcat.io.pictures import save_png
-from objcat.sensors.intrinsics import Intrinsics
 
 KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
 
@@ -46,6 +43,10 @@ def floor_and_box_cloud(intrinsics: Intrinsics = KINECT, camera_height: float = 
 
 
 def run_demo(args: argparse.Namespace) -> int:
+    from objcat.io.clouds import write_cloud
+    from objcat.io.commands import picture_of, summarise
+    from objcat.io.pictures import save_png
+
     args.out.mkdir(parents=True, exist_ok=True)
     cloud = floor_and_box_cloud(seed=args.seed)
     path = args.out / "scene.pcd"

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError
-from objcat.experiments.crossval import CrossValidation, crossvalidate
-from objcat.experiments.data import open_dataset
-from objcat.experiments.experiments import EXPERIMENTS, SIZES, headline, run_experiment
-from objcat.experiments.problems import make_problems, plane_sets
+from objcat.lazy import LazyChoices
 from objcat.parallel import add_execution_arguments, executor_from_args
+
+if TYPE_CHECKING:
+    from objcat.experiments.crossval import CrossValidation
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -38,9 +39,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Simulate (or read) scenes, segment, describe, label from ground truth, "
                     "learn and evaluate; writes OUT/report.md, report.html, results.json "
                     "and PNG plots. Datasets are cached (--cache) so re-runs are fast.")
-    ex.add_argument("name", choices=sorted(EXPERIMENTS))
+    ex.add_argument("name", metavar="NAME", help="%(choices)s",
+                    choices=LazyChoices("objcat.experiments.experiments", "EXPERIMENTS"))
     ex.add_argument("--out", type=Path, required=True, help="report folder")
-    ex.add_argument("--size", choices=sorted(SIZES), default="small")
+    ex.add_argument("--size", metavar="SIZE", default="small",
+                    choices=LazyChoices("objcat.experiments.experiments", "SIZES"),
+                    help="%(choices)s (default: %(default)s)")
     ex.add_argument("--seed", type=int, default=0)
     ex.add_argument("--cache", type=Path, help="dataset cache (default OUT/datasets)")
     ex.add_argument("--mosd", type=Path, help="mOSD learn folder (for the mosd experiment)")
@@ -62,6 +66,10 @@ def cv_rows(cv: CrossValidation) -> list[list]:
 
 
 def run_crossval(args: argparse.Namespace) -> int:
+    from objcat.experiments.crossval import crossvalidate
+    from objcat.experiments.data import open_dataset
+    from objcat.experiments.problems import make_problems, plane_sets
+
     if args.noise < 0:
         raise InputError("--noise", f"must be >= 0, got {args.noise}")
     dataset = open_dataset(args.dataset)
@@ -88,6 +96,8 @@ def run_crossval(args: argparse.Namespace) -> int:
 
 
 def run_experiment_command(args: argparse.Namespace) -> int:
+    from objcat.experiments.experiments import headline, run_experiment
+
     with executor_from_args(args) as executor:
         outcome = run_experiment(args.name, args.out, args.size, args.seed, executor,
                                  args.cache, args.mosd)

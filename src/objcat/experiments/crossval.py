@@ -22,7 +22,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
-from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold
 
 from objcat.errors import InputError
 from objcat.experiments.problems import Problems, atoms
@@ -105,6 +104,8 @@ def learn_and_test(task: tuple[str, int, np.ndarray, np.ndarray], problems: Prob
 def splits(labels: Sequence[str], cls: str, folds: int, seed: int,
            groups: Sequence[str] | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
     """Stratified (and, with ``groups``, group-respecting) folds of the one-vs-rest split."""
+    from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold
+
     y = np.array([lab == cls for lab in labels])
     smallest = min(int(y.sum()), int((~y).sum()))
     if folds < 2:

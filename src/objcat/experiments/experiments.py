@@ -19,7 +19,6 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from sklearn.ensemble import RandomForestClassifier
 
 from objcat.console import to_json
 from objcat.errors import InputError
@@ -356,6 +355,8 @@ def _forest_predictions(ds: Dataset, labels: Sequence[str],
     if len(ds.descriptors) < len(labels):
         raise InputError(ds.folder or "dataset", "no plane-set descriptors (extras.json): "
                          "build the dataset with objcat experiment")
+    from sklearn.ensemble import RandomForestClassifier
+
     x = np.array([ds.descriptors[e.id] for e in ds.examples.examples])
     y = np.asarray(labels)
     out = np.empty(len(y), dtype=object)

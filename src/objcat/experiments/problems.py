@@ -11,14 +11,18 @@ from __future__ import annotations
 import pickle
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from objcat.errors import InputError
-from objcat.ilp import KnowledgeBase, RuleClassifier, Theory
-from objcat.ilp.estimator import SEARCH_PARAMS
+from objcat.ilp import KnowledgeBase, Theory
 from objcat.ilp.problem import concept_modes, part_rule
+from objcat.ilp.settings import SEARCH_PARAMS
 from objcat.ilp.terms import Struct, make_list
 from objcat.relational.aleph import PLANE_MODES, absent_optional, mode_signature
 from objcat.relational.facts import FactBase
+
+if TYPE_CHECKING:
+    from objcat.ilp.estimator import RuleClassifier
 
 LEARN_SETTINGS = {"i": 2, "clauselength": 6, "minpos": 2, "noise": 0, "nodes": 1000}
 """(ours) Settings of every experiment: ALEPH's i = 2 and minpos 2 as in the exported
@@ -85,6 +89,8 @@ class Problems:
         return pickle.loads(self.kb)
 
     def classifier(self, cls: str, kb: KnowledgeBase) -> RuleClassifier:
+        from objcat.ilp.estimator import RuleClassifier  # scikit-learn: only to learn
+
         return RuleClassifier(kb, modes(cls, self.drop, self.concepts, self.planes),
                               **dict(self.settings))
 

@@ -13,15 +13,22 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from objcat.ilp import Theory
+from objcat.ilp.theory import cover_line
+from objcat.io.atomic import atomic_write_bytes, atomic_write_text
 
-from objcat.ilp import Theory  # noqa: E402
-from objcat.ilp.theory import cover_line  # noqa: E402
-from objcat.io.atomic import atomic_write_bytes, atomic_write_text  # noqa: E402
+
+def _pyplot():
+    """matplotlib's pyplot on the file-only Agg back end, imported when a plot is drawn
+    (0.4 s: the CLI loads this module to list the experiments)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 @dataclass
@@ -127,7 +134,7 @@ def _save(fig, path: Path) -> None:
     import io
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=100, metadata={"Software": None})
-    plt.close(fig)
+    _pyplot().close(fig)
     atomic_write_bytes(path, buffer.getvalue())
 
 
@@ -136,6 +143,7 @@ def plot_metric(conditions: Mapping[str, Mapping[str, tuple[float, float]]], pat
     """Grouped bars: per class, one bar per condition, mean with a std error bar."""
     classes = list(dict.fromkeys(c for cond in conditions.values() for c in cond))
     width = 0.8 / max(len(conditions), 1)
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     x = np.arange(len(classes))
     for k, (name, values) in enumerate(conditions.items()):
@@ -156,6 +164,7 @@ def plot_metric(conditions: Mapping[str, Mapping[str, tuple[float, float]]], pat
 def plot_coverage(theories: Mapping[str, Theory], positives: Mapping[str, int],
                   path: Path) -> Path:
     """Per class, the share of its positives each rule covers (rules in learned order)."""
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     classes = list(theories)
     for k, cls in enumerate(classes):

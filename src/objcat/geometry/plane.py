@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,6 +100,8 @@ def hull_measures(points_2d: np.ndarray) -> tuple[np.ndarray, float, float, floa
     Width uses the rotating-calipers fact that the minimum width is attained with one
     support line along a hull edge; degenerate (collinear) input has width and area 0.
     """
+    from scipy.spatial import ConvexHull, QhullError  # 0.3 s to load: not on every import
+
     try:
         hull = points_2d[ConvexHull(points_2d).vertices]
     except (QhullError, ValueError):

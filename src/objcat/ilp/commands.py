@@ -12,17 +12,16 @@ import argparse
 import sys
 import time
 from pathlib import Path
-
-from tqdm import tqdm
+from typing import TYPE_CHECKING
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError
-from objcat.ilp.engine import KnowledgeBase
-from objcat.ilp.learner import InduceEvent, induce
-from objcat.ilp.problem import EVALFNS, SEARCHES, Problem, _examples, add_clause_term
-from objcat.ilp.prolog import read_file
-from objcat.ilp.terms import Struct, format_term, indicator
-from objcat.ilp.theory import Theory, cover_line, read_theory
+from objcat.ilp.settings import EVALFNS, SEARCHES
+
+if TYPE_CHECKING:
+    from objcat.ilp.engine import KnowledgeBase
+    from objcat.ilp.learner import InduceEvent
+    from objcat.ilp.theory import Theory
 
 
 def register(subparsers) -> None:
@@ -61,11 +60,20 @@ def register(subparsers) -> None:
 
 
 def _add_background(kb: KnowledgeBase, path: str) -> None:
+    from objcat.ilp.problem import add_clause_term
+    from objcat.ilp.prolog import read_file
+
     for clause in read_file(path):
         add_clause_term(kb, clause.term, f"{path}:{clause.line}:{clause.col}")
 
 
 def run_learn(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from objcat.ilp.learner import induce  # numba: compiled kernels load only to learn
+    from objcat.ilp.problem import Problem
+    from objcat.ilp.theory import cover_line, read_theory
+
     settings = {k: getattr(args, k) for k in ("i", "clauselength", "noise", "minpos",
                                               "minacc", "nodes", "evalfn", "search")}
     if Path(args.data).is_dir():
@@ -139,6 +147,10 @@ def _example_files(data: list[str]) -> tuple[list[Path], list[tuple[Path, bool |
 
 
 def run_classify(args: argparse.Namespace) -> int:
+    from objcat.ilp.engine import KnowledgeBase
+    from objcat.ilp.problem import Problem, _examples
+    from objcat.ilp.theory import read_theory
+
     theories = read_theory(args.rules)
     if len(args.data) == 1 and Path(args.data[0]).is_dir():
         problem = Problem.from_dataset(args.data[0], theories[-1].target[0])
@@ -161,6 +173,8 @@ def run_classify(args: argparse.Namespace) -> int:
 
 def _report(theories: list[Theory], kb: KnowledgeBase, examples: list, labels: list,
             args: argparse.Namespace) -> int:
+    from objcat.ilp.terms import Struct, format_term, indicator
+
     if not examples:
         raise InputError(args.data[0], "no examples to classify")
     targets = {indicator(e) for e in examples if isinstance(e, Struct | str)}

@@ -17,7 +17,8 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.learner import induce
-from objcat.ilp.problem import Mode, Problem, Settings, add_clause_term, parse_mode
+from objcat.ilp.problem import Mode, Problem, add_clause_term, parse_mode
+from objcat.ilp.settings import SEARCH_PARAMS, Settings
 from objcat.ilp.terms import Struct
 from objcat.ilp.theory import Theory
 
@@ -29,9 +30,6 @@ def _knowledge_base(background) -> KnowledgeBase:
     for clause in background or ():
         add_clause_term(kb, clause)
     return kb
-
-
-SEARCH_PARAMS = ("i", "clauselength", "noise", "minpos", "minacc", "nodes", "evalfn", "search")
 
 
 class RuleClassifier(ClassifierMixin, BaseEstimator):

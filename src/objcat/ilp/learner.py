@@ -58,7 +58,8 @@ from objcat.ilp.probes import (
     selected_rows,
     take,
 )
-from objcat.ilp.problem import Mode, Problem, Settings
+from objcat.ilp.problem import Mode, Problem
+from objcat.ilp.settings import Settings
 from objcat.ilp.terms import Struct, Var
 from objcat.ilp.theory import Rule, Theory
 

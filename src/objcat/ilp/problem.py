@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.prolog import ReadClause, parse_term, parse_text, read_file
+from objcat.ilp.settings import Settings, coerce_setting
 from objcat.ilp.terms import Struct, Var, conjuncts, format_term, indicator, is_ground, make_list
-
-EVALFNS = ("coverage", "compression", "accuracy", "laplace")
-SEARCHES = ("bf", "heuristic")
 
 
 @dataclass(frozen=True)
@@ -64,52 +62,6 @@ class Mode:
                                  "+type, -type or #type")
             args.append(ModeArg(arg.functor, arg.args[0]))
         return cls(head, recall, indicator(atom)[0], tuple(args))
-
-
-@dataclass(frozen=True)
-class Settings:
-    """ALEPH's settings with ALEPH's defaults (``set(Name, Value)`` in the ``.b`` file)."""
-
-    i: int = 2
-    clauselength: int = 4
-    noise: int = 0
-    minpos: int = 1
-    minacc: float = 0.0
-    nodes: int = 5000
-    evalfn: str = "coverage"
-    search: str = "bf"
-    verbosity: int = 1
-
-    def with_(self, source: str = "settings", **changes) -> Settings:
-        known = {f.name: f.type for f in fields(self)}
-        clean = {}
-        for name, value in changes.items():
-            if value is None:
-                continue
-            if name not in known:
-                raise InputError(source, f"unknown setting {name!r}")
-            clean[name] = _coerce(name, value, source)
-        return replace(self, **clean)
-
-
-def _coerce(name: str, value, source: str):
-    if name in ("evalfn", "search"):
-        allowed = EVALFNS if name == "evalfn" else SEARCHES
-        if value not in allowed:
-            raise InputError(source, f"set({name}) must be one of {', '.join(allowed)}, "
-                             f"got {value!r}")
-        return value
-    if name == "minacc":
-        if not isinstance(value, int | float) or not 0 <= value <= 1:
-            raise InputError(source, f"set(minacc) must be in [0, 1], got {value!r}")
-        return float(value)
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
-              "verbosity": 0}[name]
-    if not isinstance(value, int) or isinstance(value, bool) or value < lowest:
-        raise InputError(source, f"set({name}) must be an integer >= {lowest}, got {value!r}")
-    return value
 
 
 # settings ALEPH knows that do not change what this learner does
@@ -295,7 +247,7 @@ def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: st
             if key not in IGNORED_SETTINGS:
                 if key not in {fl.name for fl in fields(Settings)}:
                     raise InputError(where, f"unknown setting {format_term(key)}")
-                values[key] = _coerce(key, value, where)
+                values[key] = coerce_setting(key, value, where)
     return modes, dets, values
 
 

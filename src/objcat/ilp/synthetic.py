@@ -123,7 +123,7 @@ MODES = ("modeb(1, n_of_parts(+planeset, #int))",
 
 def problem(data: PlaneSetData, cls: str, **settings) -> Problem:
     """One-vs-rest problem for ``cls``: its examples positive, all others negative."""
-    from objcat.ilp.problem import Settings
+    from objcat.ilp.settings import Settings
     modes = [parse_mode(f"modeh(1, {cls}(+planeset))")] + [parse_mode(m) for m in MODES]
     pos = [Struct(cls, (s,)) for c, s in data.examples if c == cls]
     neg = [Struct(cls, (s,)) for c, s in data.examples if c != cls]

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes
 from objcat.io.depth import read_depth_png, resolve_intrinsics, write_depth_png
 from objcat.io.pcd import read_pcd, write_pcd
 from objcat.io.ply import read_ply, write_ply
-from objcat.sensors.intrinsics import Intrinsics
 
 _NPZ_ARRAYS = ("points", "colors", "labels", "normals")
 

@@ -5,20 +5,17 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from objcat.cloud import Cloud
 from objcat.console import print_json, print_table
 from objcat.errors import InputError
-from objcat.geometry.mesh import Mesh
-from objcat.io.clouds import read_cloud
-from objcat.io.datasets import parse_scene_name, scene_from_cloud
-from objcat.io.meshes import MESH_FORMATS, read_mesh
-from objcat.io.pictures import MODES, render, save_png
-from objcat.io.ply import parse_ply_header
-from objcat.sensors.intrinsics import Intrinsics
-from objcat.sensors.organize import organize, virtual_intrinsics
+from objcat.io.pictures import MODES
+
+if TYPE_CHECKING:
+    from objcat.cloud import Cloud
+    from objcat.geometry.mesh import Mesh
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -42,6 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def is_mesh_file(path: Path) -> bool:
     """OFF/STL/OBJ are meshes; a PLY file is a mesh when it has faces, else a cloud."""
+    from objcat.io.meshes import MESH_FORMATS
+    from objcat.io.ply import parse_ply_header
+
     suffix = path.suffix.lower()
     if suffix != ".ply":
         return suffix in MESH_FORMATS
@@ -56,6 +56,8 @@ def is_mesh_file(path: Path) -> bool:
 
 def summarise(cloud: Cloud, path: Path) -> dict:
     """Plain-data summary of a cloud: size, layout, valid points, bounds, fields."""
+    from objcat.io.datasets import parse_scene_name, scene_from_cloud
+
     summary: dict = {
         "file": str(path),
         "format": path.suffix.lstrip(".").lower(),
@@ -91,6 +93,9 @@ def summarise_mesh(mesh: Mesh, path: Path) -> dict:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from objcat.io.clouds import read_cloud
+    from objcat.io.meshes import read_mesh
+
     if is_mesh_file(args.file):
         summary = summarise_mesh(read_mesh(args.file), args.file)
     else:
@@ -119,6 +124,9 @@ def run_info(args: argparse.Namespace) -> int:
 def picture_of(cloud: Cloud, modes: tuple[str, ...] | None, source: Path) -> np.ndarray:
     """The picture ``objcat view`` draws; an unorganized cloud is projected first (through
     its intrinsics, else a virtual camera at the sensor origin)."""
+    from objcat.io.pictures import render
+    from objcat.sensors.organize import organize, virtual_intrinsics
+
     try:
         if cloud.n_valid == 0:
             raise InputError(source, f"has no valid points (0 of {cloud.size}): nothing to draw")
@@ -132,6 +140,10 @@ def picture_of(cloud: Cloud, modes: tuple[str, ...] | None, source: Path) -> np.
 
 
 def run_view(args: argparse.Namespace) -> int:
+    from objcat.camera import Intrinsics
+    from objcat.io.clouds import read_cloud
+    from objcat.io.pictures import save_png
+
     if is_mesh_file(args.file):
         raise InputError(args.file, "is a mesh; objcat view draws point clouds and depth images")
     cloud = read_cloud(args.file, intrinsics=args.intrinsics)

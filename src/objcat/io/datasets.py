@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import os
 import re
-import urllib.error
-import urllib.request
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -188,6 +186,9 @@ def fetch(dest: str | os.PathLike[str], split: str = "learn",
     PCD file and written atomically, so an interrupted fetch can simply be run again.
     Returns the paths of the scenes now present.
     """
+    import urllib.error
+    import urllib.request  # with http, ssl and email: 0.1 s, for downloads only
+
     _check_scene(split, 0)
     chosen = range(SPLITS[split]) if numbers is None else list(numbers)
     paths = []

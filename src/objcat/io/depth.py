@@ -13,12 +13,11 @@ import os
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes, atomic_write_text
-from objcat.sensors.intrinsics import Intrinsics
 
 MM_PER_M = 1000.0
 MAX_DEPTH_M = 65535 / MM_PER_M
@@ -46,6 +45,8 @@ def resolve_intrinsics(path: str | os.PathLike[str],
 def read_depth_png(path: str | os.PathLike[str],
                    intrinsics: Intrinsics | str | os.PathLike[str] | None = None) -> Cloud:
     """A 16-bit millimetre depth PNG as an organized cloud (NaN where depth is 0)."""
+    from PIL import Image, UnidentifiedImageError  # Pillow: loaded for depth images only
+
     try:
         with Image.open(path) as image:
             image.load()
@@ -89,6 +90,8 @@ def write_depth_png(cloud: Cloud, path: str | os.PathLike[str],
     if cloud.shape != (camera.height, camera.width):
         raise InputError(path, f"cloud is {cloud.shape} but intrinsics are "
                          f"{camera.height} x {camera.width}")
+    from PIL import Image
+
     buffer = io.BytesIO()
     Image.fromarray(depth_millimetres(cloud, path)).save(buffer, format="PNG")
     atomic_write_bytes(path, buffer.getvalue())

@@ -11,7 +11,6 @@ import io
 import os
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
 
 from objcat.cloud import Cloud
 from objcat.errors import InputError
@@ -85,6 +84,8 @@ def render(cloud: Cloud, modes: tuple[str, ...] | None = None) -> np.ndarray:
     for mode in modes:
         if mode not in _PICTURES:
             raise InputError("mode", f"must be one of {MODES}, got {mode!r}")
+    from PIL import Image, ImageDraw, ImageFont  # Pillow: loaded when a picture is drawn
+
     panels = [_PICTURES[m](cloud) for m in modes]
     h, w = cloud.shape
     canvas = Image.new("RGB", (len(panels) * w + (len(panels) - 1) * _GAP, h + _CAPTION),
@@ -99,6 +100,8 @@ def render(cloud: Cloud, modes: tuple[str, ...] | None = None) -> np.ndarray:
 
 
 def save_png(picture: np.ndarray, path: str | os.PathLike[str]) -> None:
+    from PIL import Image
+
     buffer = io.BytesIO()
     Image.fromarray(picture).save(buffer, format="PNG")
     atomic_write_bytes(path, buffer.getvalue())

@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes
 from objcat.io.files import read_bytes
-from objcat.sensors.intrinsics import Intrinsics
 
 FORMATS = ("ascii", "binary_little_endian", "binary_big_endian")
 _TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2",

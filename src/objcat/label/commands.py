@@ -9,8 +9,6 @@ import webbrowser
 from pathlib import Path
 
 from objcat.errors import InputError
-from objcat.label.paths import list_scenes
-from objcat.relational.examples import load_examples
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -48,6 +46,8 @@ def run_label(args: argparse.Namespace) -> int:
     import uvicorn
 
     from objcat.label.app import create_app
+    from objcat.label.paths import list_scenes
+    from objcat.relational.examples import load_examples
 
     if not args.scenes_dir.is_dir():
         raise InputError(args.scenes_dir, "not a folder")

@@ -8,20 +8,10 @@ from statistics import median
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError, check_positive
-from objcat.io.clouds import read_cloud
 from objcat.io.files import read_json
 from objcat.parallel import add_execution_arguments, executor_from_args
-from objcat.relational import aleph
-from objcat.relational.dataset import (
-    BuildOptions,
-    build_dataset,
-    load_dataset,
-    scene_files,
-    summary,
-)
-from objcat.relational.describe import describe, pair_rows, plane_rows
 from objcat.relational.params import DescriptionParams
-from objcat.segment import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS, segment_planes
+from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS
 
 PRESETS = {"kinect": KINECT_PARAMS, "kinect-far": KINECT_FAR_PARAMS, "stereo": STEREO_PARAMS}
 
@@ -93,6 +83,10 @@ def description_params(path: Path | None) -> DescriptionParams:
 
 
 def run_describe(args: argparse.Namespace) -> int:
+    from objcat.io.clouds import read_cloud
+    from objcat.relational.describe import describe, pair_rows, plane_rows
+    from objcat.segment.region_growing import segment_planes
+
     params = description_params(args.params)
     cloud = read_cloud(args.file)
     planes = segment_planes(cloud, PRESETS[args.preset], scene=args.scene).planes
@@ -119,6 +113,9 @@ def _print_summary(rows: list[dict], as_json: bool, extra: dict | None = None) -
 
 
 def run_build(args: argparse.Namespace) -> int:
+    from objcat.relational import aleph
+    from objcat.relational.dataset import BuildOptions, build_dataset, scene_files, summary
+
     options = BuildOptions(segmentation=PRESETS[args.preset],
                            description=description_params(args.params),
                            step_subsets=not args.no_step_subsets,
@@ -139,6 +136,9 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
+    from objcat.relational import aleph
+    from objcat.relational.dataset import load_dataset
+
     dataset, facts = load_dataset(args.dataset)
     if args.scenes is not None:
         check_positive("--scenes", args.scenes)
@@ -157,6 +157,8 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from objcat.relational.dataset import load_dataset, summary
+
     dataset, facts = load_dataset(args.dataset)
     _print_summary(summary(dataset), args.json,
                    {"dataset": str(args.dataset), "scenes": len(dataset.scenes),

@@ -38,7 +38,7 @@ from objcat.relational.examples import Example, ExampleSet, load_examples, save_
 from objcat.relational.facts import FactBase, read_facts
 from objcat.relational.params import DescriptionParams
 from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
-from objcat.segment import KINECT_PARAMS, SegmentationParams, segment_planes
+from objcat.segment.params import KINECT_PARAMS, SegmentationParams
 
 EXAMPLES_FILE = "examples.json"
 FACTS_FILE = "facts.pl"
@@ -143,6 +143,8 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
                        ) -> tuple[list[Plane], FactBase, GroundTruth, tuple[float, float]]:
     """Read, segment and describe one scene file: its planes, facts and ground truth, with
     the milliseconds spent segmenting and describing."""
+    from objcat.segment.region_growing import segment_planes  # numba: loaded to build only
+
     cloud = read_cloud(path)
     truth = scene_truth(cloud, path)
     start = time.perf_counter()

@@ -12,27 +12,18 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from objcat.console import print_json, print_table, progress, to_json
 from objcat.errors import InputError
-from objcat.io import read_cloud
 from objcat.io.atomic import atomic_write_text
 from objcat.io.files import read_json
-from objcat.scene.evaluate import (
-    MOSD_CLASS_MAP,
-    classification_table,
-    evaluate_frame,
-    extraction_table,
-    ground_truth,
-    plot_pr_curves,
-    pr_curves,
-)
-from objcat.scene.pipeline import CandidateClassifier, ScenePipeline, SceneResult
-from objcat.scene.render import render_scene, save_png
-from objcat.segment.candidates import CandidateExtractor
-from objcat.segment.support import RobotGeometry
+
+if TYPE_CHECKING:
+    from objcat.scene.pipeline import CandidateClassifier, ScenePipeline, SceneResult
+    from objcat.segment.support import RobotGeometry
 
 CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
 
@@ -72,6 +63,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def build_pipeline(args: argparse.Namespace) -> ScenePipeline:
+    from objcat.scene.pipeline import ScenePipeline
+    from objcat.segment.candidates import CandidateExtractor
+
     extractor = CandidateExtractor(tolerance=args.tolerance, min_height=args.min_height,
                                    seed=args.seed)
     classifiers: list[CandidateClassifier] = []
@@ -95,6 +89,8 @@ def class_map(spec: str | None) -> dict[str, str] | None:
     if spec is None:
         return None
     if spec == "mosd":
+        from objcat.scene.evaluate import MOSD_CLASS_MAP
+
         return dict(MOSD_CLASS_MAP)
     path = Path(spec)
     data = read_json(path)
@@ -105,6 +101,8 @@ def class_map(spec: str | None) -> dict[str, str] | None:
 
 def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None:
     """The given robot, else the one a simulator's sidecar describes, else None."""
+    from objcat.segment.support import RobotGeometry
+
     if robot is not None:
         return robot
     sidecar = path.with_suffix(".json")
@@ -120,6 +118,9 @@ def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None
 def process(pipeline: ScenePipeline, path: Path, out: Path,
             robot: RobotGeometry | None) -> tuple[SceneResult, object]:
     """Run one frame and write its JSON and picture; returns (result, cloud)."""
+    from objcat.io.clouds import read_cloud
+    from objcat.scene.render import render_scene, save_png
+
     cloud = read_cloud(path)
     result = pipeline.run(cloud, frame_robot(path, robot), scene=path.stem)
     atomic_write_text(out / f"{path.stem}.json", to_json(result.to_dict()) + "\n")
@@ -146,6 +147,16 @@ def reason(explanation: dict) -> str:
 
 
 def run_scene(args: argparse.Namespace) -> int:
+    from objcat.scene.evaluate import (
+        classification_table,
+        evaluate_frame,
+        extraction_table,
+        ground_truth,
+        plot_pr_curves,
+        pr_curves,
+    )
+    from objcat.segment.support import RobotGeometry
+
     robot = RobotGeometry.from_json_file(args.robot) if args.robot else None
     if not args.path.exists():
         raise InputError(args.path, "no such file or folder")

@@ -8,12 +8,8 @@ from pathlib import Path
 
 from objcat.console import print_json, print_table, to_json
 from objcat.errors import InputError
-from objcat.io.atomic import atomic_write_text
-from objcat.io.pcd import write_pcd
-from objcat.io.pictures import render, save_png
+from objcat.lazy import LazyChoices
 from objcat.parallel import add_execution_arguments, executor_from_args
-from objcat.scenes.generate import CONFIGS, simulate_scene
-from objcat.sensors.presets import SENSORS, get_sensor
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,10 +19,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "simulated depth sensor. Writes scene_NNNN.pcd (organized, fields "
                     "x y z label, mOSD labels) and scene_NNNN.json (camera, objects, "
                     "parts) per scene; the same seed gives byte-identical files.")
-    sim.add_argument("family", choices=sorted(CONFIGS))
+    sim.add_argument("family", metavar="FAMILY", help="%(choices)s",
+                     choices=LazyChoices("objcat.scenes.generate", "CONFIGS"))
     sim.add_argument("--scenes", type=int, default=10, help="number of scenes (default 10)")
     sim.add_argument("--seed", type=int, default=0)
-    sim.add_argument("--sensor", choices=sorted(SENSORS), default="kinect")
+    sim.add_argument("--sensor", metavar="SENSOR", default="kinect",
+                     choices=LazyChoices("objcat.sensors.presets", "SENSORS"),
+                     help="%(choices)s (default: %(default)s)")
     sim.add_argument("--out", type=Path, required=True, help="output folder")
     sim.add_argument("--start", type=int, default=0,
                      help="index of the first scene (to extend a run)")
@@ -42,6 +41,12 @@ def write_scene(index: int, family: str, sensor_name: str, seed: int, noise: boo
                 out: Path, preview: bool) -> tuple[int, int]:
     """Simulate scene ``index`` and write its files; returns (objects, valid points).
     Scenes are independent, so any worker may write any scene."""
+    from objcat.io.atomic import atomic_write_text
+    from objcat.io.pcd import write_pcd
+    from objcat.io.pictures import render, save_png
+    from objcat.scenes.generate import simulate_scene
+    from objcat.sensors.presets import get_sensor
+
     sensor = get_sensor(sensor_name)
     rendering, record = simulate_scene(family, sensor, seed, index, noise)
     cloud = rendering.cloud.with_(normals=None)  # true normals stay out of the dataset
@@ -54,6 +59,8 @@ def write_scene(index: int, family: str, sensor_name: str, seed: int, noise: boo
 
 
 def run_simulate(args: argparse.Namespace) -> int:
+    from objcat.sensors.presets import get_sensor
+
     if args.scenes < 1:
         raise InputError("--scenes", f"must be >= 1, got {args.scenes}")
     if args.start < 0:

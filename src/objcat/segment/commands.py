@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from objcat.console import print_json, print_table, to_json
-from objcat.io.atomic import atomic_write_text
-from objcat.io.clouds import read_cloud
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS
-from objcat.segment.region_growing import Segmentation, segment_planes
-from objcat.segment.render import render_segmentation
+
+if TYPE_CHECKING:
+    from objcat.segment.region_growing import Segmentation
 
 PRESETS = {"kinect": KINECT_PARAMS, "kinect-far": KINECT_FAR_PARAMS, "stereo": STEREO_PARAMS}
 
@@ -50,6 +50,11 @@ def plane_rows(segmentation: Segmentation) -> list[tuple]:
 
 
 def run_segment(args: argparse.Namespace) -> int:
+    from objcat.io.atomic import atomic_write_text
+    from objcat.io.clouds import read_cloud
+    from objcat.segment.region_growing import segment_planes
+    from objcat.segment.render import render_segmentation
+
     cloud = read_cloud(args.file)
     scene = scene_name(args.file) if args.scene is None else (
         int(args.scene) if str(args.scene).isdigit() else args.scene)

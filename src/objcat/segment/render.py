@@ -16,10 +16,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from objcat.camera import Intrinsics  # noqa: E402
 from objcat.cloud import Cloud  # noqa: E402
 from objcat.io.atomic import atomic_open  # noqa: E402
 from objcat.segment.region_growing import Segmentation  # noqa: E402
-from objcat.sensors.intrinsics import Intrinsics  # noqa: E402
 
 _GOLDEN = 0.618033988749895
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage, special
 
 from objcat.errors import InputError
 
@@ -102,6 +101,8 @@ def jitter_edges(edges: np.ndarray, sigma_px: np.ndarray, rng: np.random.Generat
     a lateral shift would move the point off the surface instead of along it."""
     h, w = edges.shape
     source = _identity_source((h, w))
+    from scipy import ndimage  # imported when used: the CLI loads this module to list sensors
+
     near = ndimage.binary_dilation(edges, iterations=width)
     rows, cols = np.nonzero(near)
     if len(rows) == 0:
@@ -150,6 +151,8 @@ def smooth_uniform(shape: tuple[int, int], blob_px: int,
     field = ((1 - wr) * ((1 - wc) * coarse[np.ix_(r0, c0)] + wc * coarse[np.ix_(r0, c0 + 1)])
              + wr * ((1 - wc) * coarse[np.ix_(r0 + 1, c0)] + wc * coarse[np.ix_(r0 + 1, c0 + 1)]))
     std = np.sqrt(((1 - wr) ** 2 + wr**2) * ((1 - wc) ** 2 + wc**2))
+    from scipy import special
+
     return special.ndtr(field / std)
 
 
@@ -334,6 +337,8 @@ class TimeOfFlightNoise:
         """Range factor of flying pixels: edge pixels mix their depth with the farthest 3x3
         neighbour's in random shares (1 elsewhere)."""
         z = surface.depth
+        from scipy import ndimage
+
         far = ndimage.maximum_filter(np.nan_to_num(z, nan=-np.inf), size=3)
         edge = depth_edges(z) & np.isfinite(far) & (rng.random(z.shape) < self.flying_fraction)
         share = rng.random(z.shape)

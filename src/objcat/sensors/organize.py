@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
-from objcat.sensors.intrinsics import Intrinsics
 
 
 def pixel_of(points: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:

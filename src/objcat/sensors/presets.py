@@ -20,8 +20,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from objcat.camera import Intrinsics
 from objcat.errors import InputError
-from objcat.sensors.intrinsics import Intrinsics
 from objcat.sensors.noise import (
     NoiseModel,
     StereoNoise,

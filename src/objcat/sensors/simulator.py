@@ -19,16 +19,19 @@ from __future__ import annotations
 import functools
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import open3d as o3d
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.geometry.mesh import Mesh
-from objcat.sensors.intrinsics import Intrinsics
 from objcat.sensors.noise import NoiseModel, Surface
 from objcat.threads import THREADS
+
+if TYPE_CHECKING:
+    import open3d as o3d
 
 #: relative shortening of a shadow ray so that it does not hit its own surface point
 _SHADOW_EPS = 1e-4
@@ -120,6 +123,8 @@ def _check_pose(pose: np.ndarray) -> np.ndarray:
 
 def _build_scene(meshes: Sequence[Mesh], pose: np.ndarray) -> o3d.t.geometry.RaycastingScene:
     """A ray-casting scene of the meshes moved into the sensor frame; geometry id = index."""
+    import open3d as o3d  # 0.9 s to import: only when a frame is rendered
+
     world_to_sensor = np.linalg.inv(pose)
     scene = o3d.t.geometry.RaycastingScene(nthreads=THREADS)
     for index, mesh in enumerate(meshes):
@@ -134,6 +139,8 @@ def _build_scene(meshes: Sequence[Mesh], pose: np.ndarray) -> o3d.t.geometry.Ray
 
 def _shadow(scene, points: np.ndarray, hit: np.ndarray, emitter: tuple) -> np.ndarray:
     """Hit points that the emitter at ``emitter`` (sensor frame) cannot see."""
+    import open3d as o3d
+
     origin = np.asarray(emitter, dtype=np.float32)
     rays = np.empty((int(hit.sum()), 6), dtype=np.float32)
     rays[:, :3] = origin
@@ -150,6 +157,8 @@ def _first_hits(scene, meshes: list[Mesh], ids: list[int], dirs: np.ndarray,
     """Cast every pixel's ray: depth (NaN where none), object id and part id (-1 where
     none), the hit face's normal turned towards the sensor (NaN where none) and the |cos|
     of the incidence angle (NaN where none)."""
+    import open3d as o3d
+
     cast = scene.cast_rays(o3d.core.Tensor(rays), nthreads=THREADS)
     t_hit = cast["t_hit"].numpy().astype(np.float64)
     hit = np.isfinite(t_hit)

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.errors import InputError
 from objcat.geometry.mesh import Mesh
-from objcat.sensors.intrinsics import Intrinsics
 
 
 @dataclass(frozen=True)

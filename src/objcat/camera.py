@@ -1,0 +1,77 @@
+"""Pinhole camera intrinsics in the sensor's optical frame (x right, y down, z forward, m)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from objcat.errors import InputError
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """A pinhole camera: image size in pixels, focal lengths and principal point in pixels."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    def __post_init__(self) -> None:
+        if self.width <= 0 or self.height <= 0 or self.fx <= 0 or self.fy <= 0:
+            raise InputError("intrinsics", f"width, height, fx and fy must be > 0: {self}")
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The 3 x 3 camera matrix K."""
+        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1]], dtype=float)
+
+    def scaled(self, factor: float) -> Intrinsics:
+        """The same camera at another resolution (e.g. 0.5 for a half-size image)."""
+        return Intrinsics(
+            round(self.width * factor), round(self.height * factor),
+            self.fx * factor, self.fy * factor,
+            (self.cx + 0.5) * factor - 0.5, (self.cy + 0.5) * factor - 0.5,
+        )
+
+    def backproject(self, depth: np.ndarray) -> np.ndarray:
+        """Depth image (H x W, metres, 0 or NaN for missing) to an organized H x W x 3 cloud."""
+        depth = np.asarray(depth, dtype=np.float32)
+        if depth.shape != (self.height, self.width):
+            raise InputError("depth", f"shape {depth.shape} does not match intrinsics "
+                             f"{self.height} x {self.width}")
+        z = np.where(depth > 0, depth, np.nan).astype(np.float32)
+        u = np.arange(self.width, dtype=np.float32)
+        v = np.arange(self.height, dtype=np.float32)
+        x = (u[None, :] - self.cx) / self.fx * z
+        y = (v[:, None] - self.cy) / self.fy * z
+        return np.stack([x, y, z], axis=-1)
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points (..., 3) in the optical frame to pixel coordinates (u, v) as floats."""
+        points = np.asarray(points, dtype=np.float64)
+        z = points[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = self.fx * points[..., 0] / z + self.cx
+            v = self.fy * points[..., 1] / z + self.cy
+        return u, v
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self), indent=2)
+
+    @classmethod
+    def from_json_file(cls, path: str | Path) -> Intrinsics:
+        """Read ``{"width", "height", "fx", "fy", "cx", "cy"}`` from a JSON file."""
+        try:
+            data = json.loads(Path(path).read_text())
+            return cls(int(data["width"]), int(data["height"]), float(data["fx"]),
+                       float(data["fy"]), float(data["cx"]), float(data["cy"]))
+        except FileNotFoundError:
+            raise InputError(path, "no such file") from None
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise InputError(path, f"not an intrinsics JSON file ({exc})") from None
