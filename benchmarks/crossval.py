@@ -14,12 +14,16 @@ import sys
 import time
 from pathlib import Path
 
-from objcat.console import print_json
-from objcat.experiments.crossval import crossvalidate
-from objcat.experiments.data import PAPER_CLASSES, SimulationSpec, simulated_dataset
-from objcat.experiments.experiments import SIZES
-from objcat.experiments.problems import make_problems, plane_sets
-from objcat.parallel import Executor
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.console import print_json  # noqa: E402
+from objcat.experiments.crossval import crossvalidate  # noqa: E402
+from objcat.experiments.data import PAPER_CLASSES, SimulationSpec, simulated_dataset  # noqa: E402
+from objcat.experiments.experiments import SIZES  # noqa: E402
+from objcat.experiments.problems import make_problems, plane_sets  # noqa: E402
+from objcat.parallel import Executor  # noqa: E402
 
 # Run as a script, this folder comes first on sys.path, where benchmarks/dask.py would stand
 # in for the ``dask`` package (here and in spawned workers): drop it before Dask is imported.

@@ -35,11 +35,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from objcat.parallel import Executor
-from objcat.scenes.objects import classes_of
-from objcat.shape.classes import load_class_table
-from objcat.shape.database import BuildConfig, build, model_views
-from objcat.shape.sources import procedural_models
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.parallel import Executor  # noqa: E402
+from objcat.scenes.objects import classes_of  # noqa: E402
+from objcat.shape.classes import load_class_table  # noqa: E402
+from objcat.shape.database import BuildConfig, build, model_views  # noqa: E402
+from objcat.shape.sources import procedural_models  # noqa: E402
 
 
 def load() -> float:

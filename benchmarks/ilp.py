@@ -24,6 +24,10 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
 from objcat.ilp import Problem, induce, synthetic  # noqa: E402
 
 

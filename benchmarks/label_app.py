@@ -18,9 +18,13 @@ import time
 import urllib.request
 from pathlib import Path
 
-from objcat.label import create_app
-from objcat.label.paths import list_scenes
-from objcat.label.server import serve_in_background
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.label import create_app  # noqa: E402
+from objcat.label.paths import list_scenes  # noqa: E402
+from objcat.label.server import serve_in_background  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ROUTES = ("scene", "scene/regions", "scene/segmentation.png", "scene/photo.jpg")

@@ -18,11 +18,15 @@ import statistics
 import time
 from pathlib import Path
 
-from objcat.io.clouds import read_cloud
-from objcat.relational.describe import describe
-from objcat.scenes.generate import simulate_scene
-from objcat.segment import KINECT_PARAMS, segment_planes
-from objcat.sensors.presets import get_sensor
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.io.clouds import read_cloud  # noqa: E402
+from objcat.relational.describe import describe  # noqa: E402
+from objcat.scenes.generate import simulate_scene  # noqa: E402
+from objcat.segment import KINECT_PARAMS, segment_planes  # noqa: E402
+from objcat.sensors.presets import get_sensor  # noqa: E402
 
 DEFAULT_DATA = Path(os.environ.get("OBJCAT_DATA", Path(__file__).resolve().parents[1].parent
                                    / "shared" / "data"))

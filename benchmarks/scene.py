@@ -22,9 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from objcat.io import read_cloud
-from objcat.scene.pipeline import ScenePipeline
-from objcat.segment.candidates import CandidateExtractor
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.io import read_cloud  # noqa: E402
+from objcat.scene.pipeline import ScenePipeline  # noqa: E402
+from objcat.segment.candidates import CandidateExtractor  # noqa: E402
 
 DATA = Path(os.environ.get("OBJCAT_DATA", Path(__file__).resolve().parents[2] / "shared"
                            / "data"))

@@ -21,9 +21,13 @@ import os
 import time
 from pathlib import Path
 
-from objcat.io import read_cloud
-from objcat.scene.classify import DatabaseClassifier
-from objcat.scene.evaluate import (
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.io import read_cloud  # noqa: E402
+from objcat.scene.classify import DatabaseClassifier  # noqa: E402
+from objcat.scene.evaluate import (  # noqa: E402
     MOSD_CLASS_MAP,
     classification_table,
     evaluate_frame,
@@ -32,11 +36,11 @@ from objcat.scene.evaluate import (
     plot_pr_curves,
     pr_curves,
 )
-from objcat.scene.pipeline import ScenePipeline
-from objcat.segment.candidates import CandidateExtractor
-from objcat.shape.classes import load_class_table
-from objcat.shape.database import BuildConfig, build
-from objcat.shape.sources import procedural_models
+from objcat.scene.pipeline import ScenePipeline  # noqa: E402
+from objcat.segment.candidates import CandidateExtractor  # noqa: E402
+from objcat.shape.classes import load_class_table  # noqa: E402
+from objcat.shape.database import BuildConfig, build  # noqa: E402
+from objcat.shape.sources import procedural_models  # noqa: E402
 
 DATA = Path(os.environ.get("OBJCAT_DATA", Path(__file__).resolve().parents[2] / "shared"
                            / "data"))

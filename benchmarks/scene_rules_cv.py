@@ -24,14 +24,18 @@ import tempfile
 import time
 from pathlib import Path
 
-from objcat.ilp import Problem, induce
-from objcat.io import read_cloud
-from objcat.io.datasets import object_class, parse_scene_name
-from objcat.relational.dataset import BuildOptions, build_dataset
-from objcat.scene.classify import DatabaseClassifier, RulesClassifier
-from objcat.scene.evaluate import MOSD_CLASS_MAP, evaluate_frame, ground_truth
-from objcat.scene.pipeline import ScenePipeline
-from objcat.segment.candidates import CandidateExtractor
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.ilp import Problem, induce  # noqa: E402
+from objcat.io import read_cloud  # noqa: E402
+from objcat.io.datasets import object_class, parse_scene_name  # noqa: E402
+from objcat.relational.dataset import BuildOptions, build_dataset  # noqa: E402
+from objcat.scene.classify import DatabaseClassifier, RulesClassifier  # noqa: E402
+from objcat.scene.evaluate import MOSD_CLASS_MAP, evaluate_frame, ground_truth  # noqa: E402
+from objcat.scene.pipeline import ScenePipeline  # noqa: E402
+from objcat.segment.candidates import CandidateExtractor  # noqa: E402
 
 DATA = Path(os.environ.get("OBJCAT_DATA", Path(__file__).resolve().parents[2] / "shared"
                            / "data"))

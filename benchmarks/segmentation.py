@@ -23,6 +23,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from segmentation_quality import default_data  # noqa: E402
 
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
 from objcat.console import print_json, progress  # noqa: E402
 from objcat.io import read_cloud  # noqa: E402
 from objcat.segment import KINECT_PARAMS, segment_planes  # noqa: E402

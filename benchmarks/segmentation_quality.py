@@ -16,6 +16,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
 from objcat.console import print_json, progress  # noqa: E402
 from objcat.io import read_cloud  # noqa: E402
 from objcat.io.atomic import atomic_write_text  # noqa: E402

@@ -19,12 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
-from objcat.parallel import Executor
-from objcat.scenes.objects import classes_of
-from objcat.shape.classes import load_class_table
-from objcat.shape.database import BuildConfig, ModelDatabase, build
-from objcat.shape.knn import ShapeClassifier
-from objcat.shape.sources import procedural_models
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.parallel import Executor  # noqa: E402
+from objcat.scenes.objects import classes_of  # noqa: E402
+from objcat.shape.classes import load_class_table  # noqa: E402
+from objcat.shape.database import BuildConfig, ModelDatabase, build  # noqa: E402
+from objcat.shape.knn import ShapeClassifier  # noqa: E402
+from objcat.shape.sources import procedural_models  # noqa: E402
 
 # Run as a script, this folder comes first on sys.path, where benchmarks/dask.py would stand
 # in for the ``dask`` package (here and in spawned workers): drop it before Dask is imported.

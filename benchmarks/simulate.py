@@ -9,11 +9,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from objcat.console import print_json, to_json
-from objcat.io.atomic import atomic_write_text
-from objcat.io.pcd import write_pcd
-from objcat.scenes.generate import CONFIGS, generate_scene, render_scene, scene_record, scene_rng
-from objcat.sensors.presets import get_sensor
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.console import print_json, to_json  # noqa: E402
+from objcat.io.atomic import atomic_write_text  # noqa: E402
+from objcat.io.pcd import write_pcd  # noqa: E402
+from objcat.scenes.generate import CONFIGS, generate_scene, render_scene, scene_record, scene_rng  # noqa: E402
+from objcat.sensors.presets import get_sensor  # noqa: E402
 
 
 def main() -> None:

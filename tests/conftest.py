@@ -7,6 +7,10 @@ from pathlib import Path
 
 import pytest
 
+from objcat import runtime
+
+runtime.configure()  # as the CLI does: numba's threading layer and width, before any stage
+
 
 def _find_shared_data() -> Path:
     """``shared/data`` beside the repository (or beside any folder above it, so that git

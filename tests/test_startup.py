@@ -32,6 +32,15 @@ def test_import_objcat_loads_no_heavy_library():
     assert _loaded("import objcat\nimport objcat.errors") == []
 
 
+def test_import_objcat_changes_nothing_in_the_process():
+    """No environment variable, no LLVM: process-wide settings are objcat.runtime's."""
+    code = ("import os, sys, json\nbefore = dict(os.environ)\nimport objcat, objcat.cloud\n"
+            "print(json.dumps([dict(os.environ) == before, 'llvmlite' in sys.modules]))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert json.loads(out.stdout) == [True, False]
+
+
 @pytest.mark.parametrize("argv", [["--version"], ["--help"], ["simulate", "--help"],
                                   ["experiment", "--help"], ["learn", "--help"]])
 def test_help_and_version_load_no_heavy_library(argv):

@@ -27,12 +27,14 @@ def test_process_threads_reads_omp_num_threads(monkeypatch, value, threads):
 
 @pytest.mark.parametrize(("omp", "numba_threads"), [("1", 1), (None, os.cpu_count())])
 def test_numba_pool_follows_omp_num_threads(omp, numba_threads):
-    """Numba reads its own variable once, at import: importing objcat first sets it."""
+    """Numba reads its own variable once, at import: objcat.runtime.configure() (which
+    the CLI and every Dask worker call first) sets it."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS")} | {"PYTHONPATH": SOURCES}
     if omp is not None:
         env["OMP_NUM_THREADS"] = omp
     out = subprocess.run([sys.executable, "-c",
-                          "import objcat, numba; print(numba.get_num_threads())"],
+                          "import objcat.runtime as r; r.configure(); import numba; "
+                          "print(numba.get_num_threads())"],
                          env=env, capture_output=True, text=True, check=True)
     assert int(out.stdout) == numba_threads

@@ -7,15 +7,9 @@ descriptor (Wohlkinger & Vincze 2010). See docs/ and ../shared/DESIGN.md.
 
 __version__ = "0.1.0"
 
-import os as _os  # noqa: E402
-
-# numba tries TBB first and warns when the installed TBB is too old; OpenMP (libgomp,
-# installed by scripts/setup.sh) is as good for our kernels, and the fallback order stays.
-_os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
-
-from objcat.threads import limit_numba  # noqa: E402
-
-limit_numba()  # one thread per Dask worker process, as OMP_NUM_THREADS says (objcat.threads)
+# Importing objcat changes nothing in the process: the process-wide settings (numba's
+# threads, LLVM options, Dask's) are made by objcat.runtime.configure(), which the CLI,
+# the Dask workers, the tests and the benchmarks call.
 
 from typing import TYPE_CHECKING  # noqa: E402
 

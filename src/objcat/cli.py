@@ -13,7 +13,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from objcat import __version__
+from objcat import __version__, runtime
 from objcat.errors import ObjcatError
 
 COMMAND_MODULES = [
@@ -44,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    runtime.configure()
     parser = build_parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):

@@ -23,6 +23,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import AbstractContextManager
 from typing import Any, TypeVar
 
+from objcat import runtime
 from objcat.console import counter, progress
 from objcat.errors import InputError
 
@@ -30,23 +31,6 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
-
-#: Dask settings of the local clusters that ``--workers N`` starts (measured in
-#: docs/dask.md, "Where the time went"). The nanny's default MALLOC_TRIM_THRESHOLD_=65536
-#: also turns off glibc's growing mmap threshold, so every array above 128 KiB (a view's
-#: rays, depth maps, the 64^3 voxel grid) is a fresh mmap whose pages fault in again:
-#: 40x the page faults and about 15% more CPU per model than in this process. The
-#: statistical profiler (every 10 ms), the event-loop health tick (20 ms), the memory
-#: monitors (100 ms, in the workers and in their nannies here) and the system monitor
-#: that feeds the dashboard (500 ms) wake the event loops, which then compete with the
-#: tasks for the two cores: 3.5% of a core while idle, 1.4% with these settings.
-LOCAL_CLUSTER_CONFIG = {
-    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
-    "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "1s",
-    "distributed.worker.memory.monitor-interval": "1s",
-    "distributed.admin.system-monitor.interval": "2s",
-}
 
 
 def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
@@ -98,6 +82,9 @@ class Executor(AbstractContextManager):
         import dask
         from distributed import Client, LocalCluster
 
+        import objcat.threads  # noqa: F401  (reads this process's width before the nannies
+        # put OMP_NUM_THREADS=1 into its environment for their workers)
+
         try:
             if self.scheduler:
                 self._client = Client(self.scheduler, timeout="20s")
@@ -105,11 +92,14 @@ class Executor(AbstractContextManager):
                 # no dashboard; the scheduler's HTTP endpoint on a free port, so that
                 # clusters of other users (default port 8787) are no obstacle. The nannies
                 # read the settings once, so restarted workers get them too.
-                with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                with dask.config.set(runtime.DASK_CONFIG):
                     self._cluster = LocalCluster(
                         n_workers=self.workers, threads_per_worker=1, processes=True,
                         dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"})
                     self._client = Client(self._cluster)
+            # every worker (and any that joins or restarts) sets objcat's process-wide
+            # options before its first task imports a stage
+            self._client.register_worker_callbacks(runtime.configure)
         except OSError as exc:
             self._depth -= 1
             if self._cluster is not None:

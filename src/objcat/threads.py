@@ -26,10 +26,11 @@ def process_threads() -> int:
     return max(threads, 0)
 
 
-#: The width as this process started, read once when objcat is imported (as BLAS and Numba
-#: read theirs when they load): a local cluster's nannies put ``OMP_NUM_THREADS=1`` into
-#: this process's environment for the workers they spawn, which must not narrow the pools
-#: of the process that started them.
+#: The width as this process started, read once when this module is first imported (by
+#: ``objcat.runtime.configure``, a stage that sizes a pool, or an Executor before it starts
+#: a cluster; as BLAS and Numba read theirs when they load): a local cluster's nannies put
+#: ``OMP_NUM_THREADS=1`` into this process's environment for the workers they spawn, which
+#: must not narrow the pools of the process that started them.
 THREADS = process_threads()
 
 

@@ -33,20 +33,17 @@ from __future__ import annotations
 
 import math
 
-import llvmlite.binding as llvm
 import numba
 import numpy as np
 
+from objcat import runtime
 from objcat.errors import InputError
 
 _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}  # IEEE NaN semantics kept
-# The stencil loop reads 36 samples at run-time offsets and writes the surfels, so LLVM must
-# check at run time that the output does not overlap the input: about 40 pointer checks,
-# while its defaults allow 8 and leave the loop scalar (2x slower). Raising the limits
-# (process-wide, at compile time only) lets it vectorise; the checks cost a few
-# comparisons per run of pixels, and they keep every loop correct.
-llvm.set_option("", "-runtime-memory-check-threshold=512")
-llvm.set_option("", "-vectorize-memory-check-threshold=1024")
+# The stencil loop vectorises only under objcat.runtime.LLVM_OPTIONS; they must hold
+# whenever these kernels compile (a kernel compiled without them is cached that way), so
+# this module asks for them itself, for library users who did not call configure().
+runtime.configure_llvm()
 SURFEL_CHANNELS = 8
 """Surfel layout: x, y, z, nx, ny, nz, curvature, unused. One pixel's data shares a cache
 line, which halves the memory traffic of region growing's scattered neighbour reads."""

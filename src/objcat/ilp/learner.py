@@ -24,10 +24,8 @@ its optimistic score (all of its positives, no negatives) can beat the best so f
 from __future__ import annotations
 
 import bisect
-import gc
 import heapq
 from collections.abc import Callable
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +60,7 @@ from objcat.ilp.problem import Mode, Problem
 from objcat.ilp.settings import Settings
 from objcat.ilp.terms import Struct, Var
 from objcat.ilp.theory import Rule, Theory
+from objcat.runtime import gc_paused
 
 
 @dataclass(frozen=True)
@@ -815,20 +814,6 @@ def _renamed(term, names: dict[Var, int]):
     return ("const", type(term).__name__, term)
 
 
-@contextmanager
-def _gc_paused():
-    """No cyclic garbage collection while the cover loop runs: a search allocates
-    hundreds of thousands of small tuples (open-list entries, table keys) that make no
-    cycles, and the collector walking them costs more than they ever hold."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
-
-
 @dataclass
 class InduceEvent:
     """Progress report for a display: a rule was added, or the search visited nodes."""
@@ -840,7 +825,7 @@ class InduceEvent:
     rule: Rule | None = None
 
 
-@_gc_paused()
+@gc_paused()
 def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = None) -> Theory:
     """ALEPH's cover loop on ``problem``; returns the theory (rules in the order found)."""
     kb, settings = problem.background, problem.settings
