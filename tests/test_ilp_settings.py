@@ -11,7 +11,7 @@ import pytest
 from objcat.cli import main
 from objcat.errors import InputError
 from objcat.ilp import Problem, Settings, induce
-from objcat.ilp.problem import ALEPH_SETTINGS, IGNORED_SETTINGS
+from objcat.ilp.settings import ALEPH_SETTINGS, IGNORED_SETTINGS
 
 TRAINS = Path(__file__).parent / "data" / "trains" / "trains"
 TEXTBOOK = "eastbound(A) :- has_car(A,B), short(B), closed(B)."

@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.prolog import ReadClause, parse_term, parse_text, read_file
+from objcat.ilp.settings import IGNORED_SETTINGS, Settings, coerce_setting
 from objcat.ilp.terms import Struct, Var, conjuncts, format_term, indicator, is_ground, make_list
-
-EVALFNS = ("coverage", "compression", "accuracy", "laplace")
-SEARCHES = ("bf", "heuristic")
 
 
 @dataclass(frozen=True)
@@ -66,106 +64,6 @@ class Mode:
         return cls(head, recall, indicator(atom)[0], tuple(args))
 
 
-@dataclass(frozen=True)
-class Settings:
-    """ALEPH's settings with ALEPH's defaults (``set(Name, Value)`` in the ``.b`` file)."""
-
-    i: int = 2
-    clauselength: int = 4
-    noise: int = 0
-    minpos: int = 1
-    minacc: float = 0.0
-    nodes: int = 5000
-    evalfn: str = "coverage"
-    search: str = "bf"
-    verbosity: int = 1
-    depth: int = 10
-    searchtime: float = float("inf")
-    minscore: float = -1e10
-    explore: bool = False
-    caching: bool = False
-    openlist: float = float("inf")
-    samplesize: int = 0
-    good: bool = False
-    goodfile: str = ""
-
-    def with_(self, source: str = "settings", **changes) -> Settings:
-        known = {f.name: f.type for f in fields(self)}
-        clean = {}
-        for name, value in changes.items():
-            if value is None:
-                continue
-            if name not in known:
-                raise InputError(source, f"unknown setting {name!r}")
-            clean[name] = _coerce(name, value, source)
-        return replace(self, **clean)
-
-
-def _coerce(name: str, value, source: str):
-    if name in BOOLEAN_SETTINGS:
-        if isinstance(value, bool):
-            return value
-        if value not in ("true", "false"):
-            raise InputError(source, f"set({name}) must be true or false, got {value!r}")
-        return value == "true"
-    if name == "goodfile":
-        if not isinstance(value, str):
-            raise InputError(source, f"set(goodfile) must be a file name, got {value!r}")
-        return value
-    if name == "openlist":
-        if isinstance(value, int | float) and not isinstance(value, bool) and value >= 1e10:
-            return float("inf")
-        if value in ("inf", float("inf")):
-            return float("inf")
-        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-            raise InputError(source, f"set(openlist) must be an integer >= 1 or inf, got "
-                             f"{value!r}")
-        return value
-    if name == "minscore":
-        if not isinstance(value, int | float) or isinstance(value, bool):
-            raise InputError(source, f"set(minscore) must be a number, got {value!r}")
-        return float(value)
-    if name in ("evalfn", "search"):
-        allowed = EVALFNS if name == "evalfn" else SEARCHES
-        if value not in allowed:
-            raise InputError(source, f"set({name}) must be one of {', '.join(allowed)}, "
-                             f"got {value!r}")
-        return value
-    if name == "searchtime":
-        if not isinstance(value, int | float) or isinstance(value, bool) or value <= 0:
-            raise InputError(source, f"set(searchtime) must be a number > 0, got {value!r}")
-        return float(value)
-    if name == "minacc":
-        if not isinstance(value, int | float) or not 0 <= value <= 1:
-            raise InputError(source, f"set(minacc) must be in [0, 1], got {value!r}")
-        return float(value)
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
-              "verbosity": 0, "depth": 1, "samplesize": 0}[name]
-    if not isinstance(value, int) or isinstance(value, bool) or value < lowest:
-        raise InputError(source, f"set({name}) must be an integer >= {lowest}, got {value!r}")
-    return value
-
-
-BOOLEAN_SETTINGS = ("explore", "caching", "good")
-
-# every setting of ALEPH's manual (its set_def/6 table, Aleph 5)
-ALEPH_SETTINGS = frozenset("""
-abduce best cache_clauselength caching check_redundant check_good check_useless classes
-clauselength_distribution clauselength clauses condition confidence construct_bottom depth
-evalfn explore good goodfile gsamplesize i interactive language lazy_negs
-lazy_on_contradiction lazy_on_cost lookahead m max_abducibles max_features minacc mingain
-minpos minposfrac minscore moves newvars nodes noise nreduce_bottom openlist
-optimise_clauses permute_bottom portray_examples portray_hypothesis portray_literals
-portray_search print prior proof_strategy prooftime prune_tree recordfile record refineop
-refine resample rls_type rulefile samplesize scs_percentile scs_prob scs_sample search
-searchstrat searchtime skolemvars splitvars stage store_bottom subsample subsamplesize
-temperature test_neg test_pos threads train_neg train_pos tree_type tries typeoverlap
-uniform_sample updateback verbosity version walk""".split())
-IGNORED_SETTINGS = ALEPH_SETTINGS - {f.name for f in fields(Settings)}
-"""ALEPH's settings that do not change what this learner does: read, and each named in
-one warning (``Problem.notes``)."""
 
 
 @dataclass
@@ -354,7 +252,7 @@ def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: st
             elif key not in {fl.name for fl in fields(Settings)}:
                 raise InputError(where, f"unknown setting {format_term(key)}")
             else:
-                values[key] = _coerce(key, value, where)
+                values[key] = coerce_setting(key, value, where)
     return modes, dets, values
 
 
