@@ -55,6 +55,8 @@ def register(subparsers) -> None:
                        "metarule/4 terms, or comma-separated library names (default: the "
                        "list rules for list-valued examples, else identity, inverse, "
                        "chain, tailrec, precon, postcon, curry)")
+    learn.add_argument("--uncovered", type=int, default=0, metavar="N", help="--method mil: "
+                       "up to N positives that no proof reaches may stay unproved")
     learn.add_argument("--out", required=True, metavar="RULES.pl", help="rules file to write")
     learn.add_argument("--json", action="store_true", help="print JSON")
     learn.set_defaults(func=run_learn)
@@ -132,7 +134,9 @@ def _run_mil(problem: Problem, args: argparse.Namespace) -> int:
     from objcat.ilp.mil import learn, list_valued
 
     metarules = metarules_option(args.metarules, list_valued(problem))
-    result = learn(problem, metarules)
+    if args.uncovered < 0:
+        raise InputError("--uncovered", f"must be >= 0, got {args.uncovered}")
+    result = learn(problem, metarules, uncovered=args.uncovered)
     if result.message:
         print(f"objcat learn: {result.message}", file=sys.stderr)
     result.theory.write(args.out)
