@@ -24,6 +24,7 @@ from objcat.ilp import (
 from objcat.ilp.probes import ALL_ROWS, NO_CONDITION, Arena, Probe, Rows, count_hits, probe_spec
 from objcat.ilp.prolog import parse_term, parse_text
 from objcat.ilp.terms import Struct, Var, format_term, list_items
+from objcat.relational.aleph import dataset_problem
 
 TRAINS = Path(__file__).parent / "data" / "trains" / "trains"
 TEXTBOOK = "eastbound(A) :- has_car(A,B), short(B), closed(B)."
@@ -277,12 +278,12 @@ def test_dataset_folder_learns_like_its_aleph_files(tmp_path):
     (tmp_path / "facts.pl").write_text(facts.to_prolog())
     dataset, loaded = load_dataset(tmp_path)
     write_aleph(dataset, loaded, tmp_path / "aleph", ["box"])
-    from_folder = induce(Problem.from_dataset(tmp_path, "box"))
+    from_folder = induce(dataset_problem(tmp_path, "box"))
     from_files = induce(Problem.from_files(tmp_path / "aleph" / "box"))
     assert from_folder.rules == from_files.rules
     assert any(r.body for r in from_folder.rules)
     with pytest.raises(InputError, match="no examples of class 'chair'"):
-        Problem.from_dataset(tmp_path, "chair")
+        dataset_problem(tmp_path, "chair")
 
 
 def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
@@ -292,7 +293,7 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
     that evaluating the whole clause covers, and the one-pass verdict (``_judge``: which
     child is the new best, which stay open, with what counts) is the one the full counts
     give."""
-    from objcat.ilp import learner, parse_mode, saturate
+    from objcat.ilp import learner, parse_mode, saturate, scoring, tables
     from objcat.ilp.problem import add_clause_term
 
     data = synthetic.generate(40, seed=4, clutter=2)
@@ -301,15 +302,15 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
                                   rng.integers(len(list_items(s)), size=4)))
              for _, s in data.examples for _ in range(4)]
     checked, verdicts, spread, composed = [], [], [], []
-    scored, judged = learner._TableCache.child_counts, learner._TableCache.judge
-    by_composites = learner._TableCache._composite_verdict
+    scored, judged = tables.TableCache.child_counts, tables.TableCache.judge
+    by_composites = tables.TableCache._composite_verdict
 
     def counting(self, *args):
         verdict = by_composites(self, *args)
         composed.append(verdict is not None)
         return verdict
 
-    monkeypatch.setattr(learner._TableCache, "_composite_verdict", counting)
+    monkeypatch.setattr(tables.TableCache, "_composite_verdict", counting)
     for cls in synthetic.CLASSES:
         problem = synthetic.problem(data, cls, clauselength=4, nodes=300)
         kb = problem.background
@@ -340,7 +341,7 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
                     spread.append(full[-1])
                 if verdict is not None:
                     full = np.array(full, dtype=np.int64).reshape(-1, 2)
-                    top, keep, scores = learner._decide(full, *rules)
+                    top, keep, scores = scoring._decide(full, *rules)
                     expect = (top, *(full[top].tolist() if top >= 0 else []),
                               [(i, scores[i], *full[i]) for i in keep.tolist()])
                     top, p, n, kept = verdict
@@ -348,7 +349,7 @@ def test_search_scores_every_child_as_a_full_evaluation(monkeypatch):
                     verdicts.append(len(kept))
                 return verdict
 
-            monkeypatch.setattr(learner._TableCache, "judge", checking)
+            monkeypatch.setattr(tables.TableCache, "judge", checking)
             learner.search(kb, bottom, examples, is_pos, problem.settings,
                            composites=shared)
     assert {"quad", "apart", "angle", "member", "dr_xz"} <= set(checked)
@@ -371,7 +372,7 @@ def test_one_pass_verdict_is_the_verdict_of_the_full_counts():
     (rows grouped by example, positives first), probes, row conditions and search states
     it picks the same best child and keeps the same children open, with the same counts,
     as ``_decide`` on the full counts of ``count_hits``."""
-    from objcat.ilp.learner import _decide, _judge
+    from objcat.ilp.scoring import _decide, _judge
 
     rng = np.random.default_rng(7)
     variables = [Var("A"), Var("B"), Var("C")]
