@@ -29,6 +29,7 @@ from objcat import runtime  # noqa: E402
 runtime.configure()  # numba's threads and layer, before a stage imports numba
 
 from objcat.ilp import Problem, induce, synthetic  # noqa: E402
+from objcat.relational.aleph import dataset_problem  # noqa: E402
 
 
 def main() -> None:
@@ -49,7 +50,7 @@ def main() -> None:
                    "examples": len(dataset.examples), "facts": len(list(facts)), "classes": {}}
 
         def make(cls):
-            return Problem.from_dataset(args.dataset, cls)
+            return dataset_problem(args.dataset, cls)
     else:
         data = synthetic.generate(args.examples, seed=args.seed, clutter=args.clutter)
         classes = synthetic.CLASSES

@@ -28,9 +28,10 @@ from objcat import runtime  # noqa: E402
 
 runtime.configure()  # numba's threads and layer, before a stage imports numba
 
-from objcat.ilp import Problem, induce  # noqa: E402
+from objcat.ilp import induce  # noqa: E402
 from objcat.io import read_cloud  # noqa: E402
 from objcat.io.datasets import object_class, parse_scene_name  # noqa: E402
+from objcat.relational.aleph import dataset_problem  # noqa: E402
 from objcat.relational.dataset import BuildOptions, build_dataset  # noqa: E402
 from objcat.scene.classify import DatabaseClassifier, RulesClassifier  # noqa: E402
 from objcat.scene.evaluate import MOSD_CLASS_MAP, evaluate_frame, ground_truth  # noqa: E402
@@ -55,7 +56,7 @@ def learn(files: list[Path], work: Path) -> list[Path]:
     build_dataset(files, work / "dataset", BuildOptions())
     rules = []
     for cls in CLASSES:
-        theory = induce(Problem.from_dataset(work / "dataset", cls))
+        theory = induce(dataset_problem(work / "dataset", cls))
         theory.write(work / f"{cls}.pl")
         rules.append(work / f"{cls}.pl")
     return rules

@@ -15,9 +15,10 @@ import pytest
 
 from objcat.cli import main
 from objcat.geometry.plane import plane_from_points
-from objcat.ilp import Problem, induce
+from objcat.ilp import induce
 from objcat.io import read_cloud
 from objcat.io.datasets import object_ids
+from objcat.relational.aleph import dataset_problem
 from objcat.relational.dataset import BuildOptions, build_dataset
 from objcat.scene.classify import RulesClassifier, candidate_planes, rule_quality
 from objcat.scene.evaluate import overlaps
@@ -34,7 +35,7 @@ def learned(tmp_path_factory, mosd_learn):
     build_dataset([mosd_learn / f"learn{i}.pcd" for i in LEARN], dataset, BuildOptions())
     files = []
     for cls in ("box", "cylindric"):
-        theory = induce(Problem.from_dataset(dataset, cls))
+        theory = induce(dataset_problem(dataset, cls))
         assert theory.rules
         theory.write(root / f"{cls}.pl")
         files.append(root / f"{cls}.pl")
@@ -158,5 +159,5 @@ def test_mosd_theories_are_alephs(learned):
         "box(A) :- member(B,A), ratio_xy(B,'-3.5+-0.25'), ch_ratio(B,'4.5+-0.25')."]
     assert clauses["cylindric"] == [
         "cylindric(A) :- member(B,A), member(C,A), angle(B,C,'30+-15'), dr_xy(B,C,connected)."]
-    scored_first = induce(Problem.from_dataset(dataset, "cylindric", search="heuristic"))
+    scored_first = induce(dataset_problem(dataset, "cylindric", search="heuristic"))
     assert [r.clause for r in scored_first.rules] != clauses["cylindric"]

@@ -79,7 +79,9 @@ def run_learn(args: argparse.Namespace) -> int:
     if Path(args.data).is_dir():
         if args.cls is None:
             raise InputError(args.data, "a dataset folder needs --class")
-        problem = Problem.from_dataset(args.data, args.cls, subsets=args.subsets, **settings)
+        from objcat.relational.aleph import dataset_problem
+
+        problem = dataset_problem(args.data, args.cls, subsets=args.subsets, **settings)
     else:
         problem = Problem.from_files(args.data, **settings)
     if args.cls is not None and args.cls != problem.target[0]:
@@ -148,12 +150,14 @@ def _example_files(data: list[str]) -> tuple[list[Path], list[tuple[Path, bool |
 
 def run_classify(args: argparse.Namespace) -> int:
     from objcat.ilp.engine import KnowledgeBase
-    from objcat.ilp.problem import Problem, _examples
+    from objcat.ilp.problem import _examples
     from objcat.ilp.theory import read_theory
 
     theories = read_theory(args.rules)
     if len(args.data) == 1 and Path(args.data[0]).is_dir():
-        problem = Problem.from_dataset(args.data[0], theories[-1].target[0])
+        from objcat.relational.aleph import dataset_problem
+
+        problem = dataset_problem(args.data[0], theories[-1].target[0])
         kb, examples = problem.background, problem.positives + problem.negatives
         labels = [True] * len(problem.positives) + [False] * len(problem.negatives)
         return _report(theories, kb, examples, labels, args)

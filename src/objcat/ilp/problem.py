@@ -16,7 +16,7 @@ from pathlib import Path
 
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
-from objcat.ilp.prolog import ReadClause, parse_term, parse_text, read_file
+from objcat.ilp.prolog import ReadClause, parse_term, read_file
 from objcat.ilp.settings import Settings, coerce_setting
 from objcat.ilp.terms import Struct, Var, conjuncts, format_term, indicator, is_ground, make_list
 
@@ -189,40 +189,6 @@ class Problem:
         return cls(kb, _examples(f), negatives, modes, base.with_("options", **settings),
                    dets, str(b))
 
-    @classmethod
-    def from_dataset(cls, folder: str | os.PathLike[str], target: str, *,
-                     subsets: bool = False, **settings) -> Problem:
-        """One-vs-rest problem for class ``target`` of an objcat dataset folder.
-
-        Uses the relational stage's own ALEPH header (modes, determinations, settings,
-        plane-set definitions), so learning from the folder equals learning from the
-        ``.b/.f/.n`` files that ``objcat.relational`` writes for it.
-        """
-        try:
-            from objcat.relational.aleph import background_text, split_one_vs_rest
-            from objcat.relational.dataset import load_dataset
-            from objcat.relational.facts import FactBase
-        except ImportError:
-            raise InputError(folder, "reading objcat datasets needs objcat.relational's "
-                             "ALEPH export; give an ALEPH stem (STEM.b/.f/.n)") from None
-        dataset, facts = load_dataset(folder)
-        if target not in dataset.classes:
-            raise InputError(folder, f"no examples of class {target!r} (classes: "
-                             f"{', '.join(dataset.classes) or 'none'})")
-        source = f"{folder}[{target}.b]"
-        kb = KnowledgeBase()
-        header = parse_text(background_text(target, FactBase(), subsets=subsets), source)
-        modes, dets, values = read_background(header, kb, source)
-        for fact in facts:
-            args = tuple(_python_term(a) for a in fact.args)
-            kb.add_fact(Struct(fact.pred, args) if args else fact.pred)
-        pos, neg = split_one_vs_rest(dataset, target)
-        atoms = [[Struct(target, (make_list(dataset.plane_ids(e)),)) for e in group]
-                 for group in (pos, neg)]
-        base = Settings().with_(source, **values)
-        return cls(kb, atoms[0], atoms[1], modes, base.with_("options", **settings), dets,
-                   source)
-
 
 def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: str):
     """Load a ``.b`` file's clauses into ``kb``; return (modes, determinations, settings)."""
@@ -251,9 +217,10 @@ def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: st
     return modes, dets, values
 
 
-def _python_term(value):
+def python_term(value):
+    """A Python value as a Prolog term: lists and tuples become Prolog lists."""
     if isinstance(value, list | tuple):
-        return make_list([_python_term(v) for v in value])
+        return make_list([python_term(v) for v in value])
     return value
 
 

@@ -24,7 +24,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from objcat.errors import InputError
+from objcat.ilp.engine import KnowledgeBase
+from objcat.ilp.problem import Problem, python_term, read_background
+from objcat.ilp.prolog import parse_text
+from objcat.ilp.settings import Settings
+from objcat.ilp.terms import Struct, make_list
 from objcat.io.atomic import atomic_write_text
+from objcat.relational.dataset import load_dataset
 from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import Fact, FactBase
 from objcat.relational.prolog import format_atom, format_term, parse_terms
@@ -191,3 +197,31 @@ def write_aleph(dataset: ExampleSet, facts: FactBase, out_dir: str | os.PathLike
 def _file_stem(cls: str) -> str:
     safe = "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in cls)
     return safe or "class"
+
+
+def dataset_problem(folder: str | os.PathLike[str], target: str, *, subsets: bool = False,
+                    **settings) -> Problem:
+    """One-vs-rest ILP problem for class ``target`` of an objcat dataset folder.
+
+    Uses this module's ALEPH header (modes, determinations, settings, plane-set
+    definitions), so learning from the folder equals learning from the ``.b/.f/.n`` files
+    that :func:`write_aleph` writes for it. Here, not in ``objcat.ilp``, so that the
+    learner knows nothing of planes.
+    """
+    dataset, facts = load_dataset(folder)
+    if target not in dataset.classes:
+        raise InputError(folder, f"no examples of class {target!r} (classes: "
+                         f"{', '.join(dataset.classes) or 'none'})")
+    source = f"{folder}[{target}.b]"
+    kb = KnowledgeBase()
+    header = parse_text(background_text(target, FactBase(), subsets=subsets), source)
+    modes, dets, values = read_background(header, kb, source)
+    for fact in facts:
+        args = tuple(python_term(a) for a in fact.args)
+        kb.add_fact(Struct(fact.pred, args) if args else fact.pred)
+    pos, neg = split_one_vs_rest(dataset, target)
+    atoms = [[Struct(target, (make_list(dataset.plane_ids(e)),)) for e in group]
+             for group in (pos, neg)]
+    base = Settings().with_(source, **values)
+    return Problem(kb, atoms[0], atoms[1], modes, base.with_("options", **settings), dets,
+                   source)
