@@ -14,6 +14,7 @@ from objcat.errors import InputError
 from objcat.geometry.mesh import Mesh
 from objcat.io.clouds import read_cloud
 from objcat.io.datasets import parse_scene_name, scene_from_cloud
+from objcat.io.frames import add_frame_arguments
 from objcat.io.meshes import MESH_FORMATS, read_mesh
 from objcat.io.pictures import MODES, render, save_png
 from objcat.io.ply import parse_ply_header
@@ -22,7 +23,8 @@ from objcat.sensors.organize import organize, virtual_intrinsics
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    info = subparsers.add_parser("info", help="summarise a point-cloud, depth-image or mesh file")
+    info = subparsers.add_parser("info", help="summarise a point-cloud, depth-image or mesh "
+                                 "file, or a ROS bag (topics, types, counts, rates)")
     info.add_argument("file", type=Path)
     info.add_argument("--intrinsics", type=Path, help="camera JSON for a depth PNG "
                       "(default: the PNG's sidecar <name>.json)")
@@ -37,6 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            "for, side by side)")
     view.add_argument("--intrinsics", type=Path, help="camera JSON: for a depth PNG, or to "
                       "project an unorganized cloud (default: a virtual camera at the origin)")
+    add_frame_arguments(view, intrinsics=False)
     view.set_defaults(func=run_view)
 
 
@@ -90,7 +93,26 @@ def summarise_mesh(mesh: Mesh, path: Path) -> dict:
             "extent": (hi - lo).round(6).tolist()}
 
 
+def run_bag_info(args: argparse.Namespace) -> int:
+    from objcat.io.bags import summarise_bag
+
+    summary = summarise_bag(args.file)
+    if args.json:
+        print_json(summary)
+        return 0
+    print_table([(t["topic"], t["type"], t["count"],
+                  "-" if t["rate_hz"] is None else round(t["rate_hz"], 2))
+                 for t in summary["topics"]], ["topic", "type", "messages", "rate (Hz)"])
+    print(f"{summary['format']}: {summary['messages']} messages over "
+          f"{summary['duration_s']:.2f} s")
+    return 0
+
+
 def run_info(args: argparse.Namespace) -> int:
+    from objcat.io.bags import is_bag
+
+    if is_bag(args.file):
+        return run_bag_info(args)
     if is_mesh_file(args.file):
         summary = summarise_mesh(read_mesh(args.file), args.file)
     else:
@@ -131,7 +153,25 @@ def picture_of(cloud: Cloud, modes: tuple[str, ...] | None, source: Path) -> np.
         raise InputError(source, exc.problem) from None
 
 
+def run_view_stream(args: argparse.Namespace) -> int:
+    """A picture per frame of a recording: ``<out stem>_<frame>.png``."""
+    from objcat.io.frames import frames_from_args
+
+    written = 0
+    modes = tuple(args.mode) if args.mode else None
+    for frame in frames_from_args(args, args.file):
+        picture = picture_of(frame.cloud, modes, args.file)
+        save_png(picture, args.out.with_name(f"{args.out.stem}_{frame.name}.png"))
+        written += 1
+    print(f"wrote {written} pictures {args.out.with_name(args.out.stem + '_*.png')}")
+    return 0
+
+
 def run_view(args: argparse.Namespace) -> int:
+    from objcat.io.frames import is_stream
+
+    if is_stream(args.file):
+        return run_view_stream(args)
     if is_mesh_file(args.file):
         raise InputError(args.file, "is a mesh; objcat view draws point clouds and depth images")
     cloud = read_cloud(args.file, intrinsics=args.intrinsics)

@@ -20,6 +20,7 @@ from objcat.errors import InputError
 from objcat.io import read_cloud
 from objcat.io.atomic import atomic_write_text
 from objcat.io.files import read_json
+from objcat.io.frames import add_frame_arguments
 from objcat.scene.evaluate import (
     MOSD_CLASS_MAP,
     classification_table,
@@ -45,7 +46,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "model database and/or rules learned over its planes. A folder is "
                     "processed frame by frame and scored against its ground truth when "
                     "the frames have some.")
-    p.add_argument("path", type=Path, help="a cloud file, or a folder of them")
+    p.add_argument("path", type=Path, help="a cloud file, a folder of them, a ROS bag or an "
+                   "RGB-D folder (streamed: one JSON line per frame)")
     p.add_argument("--db", type=Path, help="model database (objcat models build)")
     p.add_argument("--rules", type=Path, action="append", metavar="RULES.pl",
                    help="rules learned by objcat learn, one theory per class "
@@ -68,6 +70,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-size-prior", action="store_true", help="kNN without the size prior")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    p.add_argument("--png-every", type=int, default=10, metavar="N",
+                   help="recordings: an annotated picture every N frames (0: none; "
+                        "default 10)")
+    add_frame_arguments(p)
     p.set_defaults(func=run_scene)
 
 
@@ -145,12 +151,58 @@ def reason(explanation: dict) -> str:
     return "-"
 
 
+def stream_record(result: SceneResult) -> dict:
+    """One JSON line of a streamed recording: the detections without their point indices."""
+    return {"supports": len(result.supports),
+            "detections": [{"class": d.label, "score": round(float(d.score), 4),
+                            "points": len(d.candidate.indices), "support": d.candidate.support,
+                            "bbox": d.candidate.box.to_dict(),
+                            "scores": {k: round(float(v), 4) for k, v in d.scores.items()}}
+                           for d in result.detections],
+            "ms": {k: round(float(v), 3) for k, v in result.timings_ms.items()}}
+
+
+def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
+                     robot: RobotGeometry | None) -> int:
+    """A recording frame by frame: ``detections.jsonl`` (timestamp and detections per
+    frame) and ``<frame>.png`` every ``--png-every`` frames; the robot is ``--robot``, else
+    the frame's tf pose, else found from the floor."""
+    from objcat.io.frames import frames_from_args, stream_frames
+
+    frames = frames_from_args(args, args.path)
+
+    def handle(frame) -> dict:
+        frame_robot_ = robot
+        if frame_robot_ is None and frame.pose_source == "tf":
+            frame_robot_ = RobotGeometry.from_pose(frame.cloud.pose)
+        result = pipeline.run(frame.cloud, frame_robot_, scene=frame.name)
+        handle.last = result
+        return {"stamp_ns": frame.stamp_ns, **stream_record(result)}
+
+    def draw(frame, record) -> None:
+        if frame.cloud.is_organized or frame.cloud.intrinsics is not None:
+            save_png(render_scene(frame.cloud, handle.last), args.out / f"{frame.name}.png")
+
+    summary = stream_frames(frames, handle, args.out / "detections.jsonl", "scene",
+                            args.png_every, draw)
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary['frames']} frames in {summary['seconds']} s "
+              f"({summary['frames_per_second']} frames/s); wrote {summary['jsonl']}")
+    return 0
+
+
 def run_scene(args: argparse.Namespace) -> int:
+    from objcat.io.frames import is_stream
+
     robot = RobotGeometry.from_json_file(args.robot) if args.robot else None
     if not args.path.exists():
         raise InputError(args.path, "no such file or folder")
     pipeline = build_pipeline(args)
     args.out.mkdir(parents=True, exist_ok=True)
+    if is_stream(args.path):
+        return run_scene_stream(args, pipeline, robot)
     if args.path.is_file():
         result, _ = process(pipeline, args.path, args.out, robot)
         if args.json:

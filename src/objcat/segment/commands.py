@@ -1,4 +1,5 @@
-"""``objcat segment``: planes of one cloud file as a picture, a JSON file and a table."""
+"""``objcat segment``: planes of one cloud file as a picture, a JSON file and a table; of a
+recording (ROS bag, RGB-D folder), one JSON line per frame and a picture every N frames."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 from objcat.console import print_json, print_table, to_json
 from objcat.io.atomic import atomic_write_text
 from objcat.io.clouds import read_cloud
+from objcat.io.frames import add_frame_arguments
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS
 from objcat.segment.region_growing import Segmentation, segment_planes
 from objcat.segment.render import render_segmentation
@@ -20,7 +22,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "segment", help="segment a cloud into planes (PNG, JSON, table)",
         description="Region-growing plane segmentation. Writes <stem>_planes.png and "
                     "<stem>_planes.json into --out and prints a table of the planes.")
-    segment.add_argument("file", type=Path, help="point-cloud file (.pcd, .npz)")
+    segment.add_argument("file", type=Path, help="point-cloud file (.pcd, .npz), ROS bag "
+                         "or RGB-D folder")
     segment.add_argument("--out", type=Path, default=Path("out/segment"),
                          help="folder for the PNG and JSON (default: out/segment)")
     segment.add_argument("--json", action="store_true",
@@ -29,6 +32,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                          help="sensor parameter preset (default: kinect)")
     segment.add_argument("--scene", default=None,
                          help="scene number or name for plane ids (default: file stem)")
+    segment.add_argument("--png-every", type=int, default=30, metavar="N",
+                         help="recordings: a picture every N frames (0: none; default 30)")
+    add_frame_arguments(segment)
     segment.set_defaults(func=run_segment)
 
 
@@ -50,7 +56,11 @@ def plane_rows(segmentation: Segmentation) -> list[tuple]:
 
 
 def run_segment(args: argparse.Namespace) -> int:
-    cloud = read_cloud(args.file)
+    from objcat.io.frames import is_stream
+
+    if is_stream(args.file):
+        return run_segment_stream(args)
+    cloud = read_cloud(args.file, intrinsics=args.intrinsics)
     scene = scene_name(args.file) if args.scene is None else (
         int(args.scene) if str(args.scene).isdigit() else args.scene)
     segmentation = segment_planes(cloud, PRESETS[args.preset], scene=scene)
@@ -71,4 +81,35 @@ def run_segment(args: argparse.Namespace) -> int:
           f"(normals {ms['normals']:.1f}, growing {ms['region_growing']:.1f}, "
           f"attributes {ms['attributes']:.1f}); wrote {png} and "
           f"{args.out / f'{stem}_planes.json'}")
+    return 0
+
+
+def run_segment_stream(args: argparse.Namespace) -> int:
+    """Segment every frame of a recording: ``<stem>_planes.jsonl`` (one line per frame:
+    its planes without their point indices, and timings), a picture every N frames."""
+    from objcat.io.frames import frames_from_args, stream_frames
+
+    frames = frames_from_args(args, args.file)
+    params = PRESETS[args.preset]
+    stem = args.file.stem or args.file.name
+    keys = ("id", "normal", "offset", "count", "rms", "hull_diameter", "hull_width")
+
+    def handle(frame) -> dict:
+        segmentation = segment_planes(frame.cloud, params, scene=frame.index)
+        handle.last = segmentation
+        data = segmentation.to_dict()
+        return {"planes": [{k: p[k] for k in keys} for p in data["planes"]],
+                "ms": data["ms"]}
+
+    def draw(frame, record) -> None:
+        render_segmentation(frame.cloud, handle.last, args.out / f"{stem}_{frame.name}.png",
+                            title=f"{frame.name}: {len(record['planes'])} planes")
+
+    summary = stream_frames(frames, handle, args.out / f"{stem}_planes.jsonl", "segment",
+                            args.png_every, draw)
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary['frames']} frames in {summary['seconds']} s "
+              f"({summary['frames_per_second']} frames/s); wrote {summary['jsonl']}")
     return 0

@@ -75,3 +75,25 @@ class Intrinsics:
             raise InputError(path, "no such file") from None
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
             raise InputError(path, f"not an intrinsics JSON file ({exc})") from None
+
+
+def fit_intrinsics(points: np.ndarray) -> Intrinsics:
+    """The pinhole camera of an organized (H, W, 3) cloud, fitted by least squares to its
+    valid pixels (u = fx x / z + cx, v = fy y / z + cy): recovers the camera of a cloud
+    saved without one (an mOSD PCD), e.g. to store it as a depth image."""
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 3 or points.shape[-1] != 3:
+        raise InputError("cloud", f"fitting intrinsics needs an organized cloud, got "
+                         f"{points.shape}")
+    h, w = points.shape[:2]
+    valid = np.isfinite(points).all(axis=-1) & (points[..., 2] > 0)
+    if valid.sum() < 3:
+        raise InputError("cloud", "too few valid points to fit intrinsics")
+    v, u = np.nonzero(valid)
+    p = points[valid]
+    fit = []
+    for pixel, ratio in ((u, p[:, 0] / p[:, 2]), (v, p[:, 1] / p[:, 2])):
+        design = np.stack([ratio, np.ones_like(ratio)], axis=1)
+        fit.append(np.linalg.lstsq(design, pixel.astype(np.float64), rcond=None)[0])
+    (fx, cx), (fy, cy) = fit
+    return Intrinsics(w, h, float(fx), float(fy), float(cx), float(cy))

@@ -1,0 +1,198 @@
+"""ROS 1 / ROS 2 bags: real mOSD frames written with the rosbags writer come back point for
+point; depth images with CameraInfo give the PCD path's cloud; tf gives the pose; bad
+bags give one clear error through the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from objcat.cli import main
+from objcat.cloud import Cloud
+from objcat.errors import InputError
+from objcat.io import read_cloud
+from objcat.io.bags import BagFrames, BagWriter, pointcloud2_to_cloud, summarise_bag
+from objcat.io.frames import open_frames
+from objcat.sensors.intrinsics import Intrinsics, fit_intrinsics
+
+BAG_NAMES = ["frames.bag", "frames_db3", "frames.mcap"]  # ROS 1, ROS 2 sqlite3, ROS 2 mcap
+T0 = 1_700_000_000 * 10**9
+
+
+def run(capsys, *argv) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_clear_error(code: int, err: str, *fragments: str) -> None:
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "Traceback" not in err, err
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+
+
+@pytest.fixture(scope="module")
+def mosd_frames(mosd_learn) -> list[Cloud]:
+    return [read_cloud(mosd_learn / f"learn{n}.pcd") for n in (0, 33)]
+
+
+def same_cloud(a: Cloud, b: Cloud) -> bool:
+    return (a.shape == b.shape and np.array_equal(a.points, b.points, equal_nan=True)
+            and np.array_equal(a.labels, b.labels) and np.array_equal(a.colors, b.colors))
+
+
+@pytest.mark.parametrize("name", BAG_NAMES)
+def test_mosd_pointcloud2_round_trip(tmp_path, mosd_frames, name):
+    path = tmp_path / name
+    with BagWriter(path) as bag:
+        for i, cloud in enumerate(mosd_frames):
+            bag.write_cloud("/camera/depth_registered/points", cloud, T0 + i * 10**8)
+    frames = list(open_frames(path))
+    assert len(frames) == len(mosd_frames)
+    for frame, cloud in zip(frames, mosd_frames, strict=True):
+        assert np.isnan(cloud.points).any() and cloud.labels.any()
+        assert same_cloud(frame.cloud, cloud)
+    assert [f.stamp_ns for f in frames] == [T0, T0 + 10**8]
+    assert [f.timestamp for f in frames] == [0.0, 0.1]
+
+
+@pytest.mark.parametrize("name", BAG_NAMES[:2])
+def test_depth_with_camera_info_matches_pcd(tmp_path, mosd_frames, name):
+    path = tmp_path / name
+    with BagWriter(path) as bag:
+        for i, cloud in enumerate(mosd_frames):
+            cloud = cloud.with_(intrinsics=fit_intrinsics(cloud.points))
+            bag.write_depth("/camera/depth/image_raw", cloud, T0 + i * 10**8,
+                            encoding="16UC1" if i == 0 else "32FC1")
+    frames = list(BagFrames(path, "/camera/depth/image_raw"))
+    for frame, cloud in zip(frames, mosd_frames, strict=True):
+        got, want = frame.cloud.points, cloud.points
+        valid = np.isfinite(want).all(axis=-1)
+        assert np.array_equal(np.isfinite(got).all(axis=-1), valid)
+        assert np.abs(got[valid] - want[valid]).max() < 1e-3  # within 1 mm
+        assert np.array_equal(frame.cloud.colors, cloud.colors)  # the aligned rgb image
+        assert frame.cloud.intrinsics is not None
+
+
+def test_any_pointcloud2_layout():
+    """Fields out of order, padding, row padding, float64 and multi-count fields."""
+    from rosbags.typesys import Stores, get_typestore
+
+    types = get_typestore(Stores.ROS2_HUMBLE).types
+    h, w = 2, 3
+    rng = np.random.default_rng(0)
+    layout = np.dtype({"names": ["z", "x", "y", "intensity", "hist"],
+                       "formats": ["<f4", "<f4", "<f4", "<f8", ("<u2", (2,))],
+                       "offsets": [0, 8, 12, 16, 28], "itemsize": 36})
+    records = np.zeros(h * w, dtype=layout)
+    for name in "xyz":
+        records[name] = rng.normal(size=h * w)
+    records["z"][4] = np.nan
+    records["intensity"] = rng.normal(size=h * w)
+    records["hist"] = rng.integers(0, 1000, size=(h * w, 2))
+    rows = np.zeros((h, w * 36 + 4), dtype=np.uint8)  # 4 bytes of row padding
+    rows[:, : w * 36] = records.view(np.uint8).reshape(h, w * 36)
+    field = types["sensor_msgs/msg/PointField"]
+    fields = [field(name=n, offset=o, datatype=d, count=c) for n, o, d, c in (
+        ("z", 0, 7, 1), ("x", 8, 7, 1), ("y", 12, 7, 1), ("intensity", 16, 8, 1),
+        ("hist", 28, 4, 2))]
+    message = types["sensor_msgs/msg/PointCloud2"](
+        header=None, height=h, width=w, fields=fields, is_bigendian=False, point_step=36,
+        row_step=w * 36 + 4, data=rows.reshape(-1), is_dense=False)
+    cloud = pointcloud2_to_cloud(message)
+    assert cloud.shape == (h, w)
+    want = np.stack([records[a] for a in "xyz"], axis=-1).reshape(h, w, 3)
+    assert np.array_equal(cloud.points, want, equal_nan=True)
+    assert np.array_equal(cloud.fields["intensity"], records["intensity"].reshape(h, w))
+    assert np.array_equal(cloud.fields["hist"], records["hist"].reshape(h, w, 2))
+
+
+def test_unorganized_cloud_with_normals_and_fields(tmp_path):
+    rng = np.random.default_rng(1)
+    cloud = Cloud(points=rng.normal(size=(50, 3)), normals=rng.normal(size=(50, 3)),
+                  fields={"intensity": rng.random(50).astype(np.float32)})
+    with BagWriter(tmp_path / "u.bag") as bag:
+        bag.write_cloud("/scan", cloud, T0)
+    (frame,) = open_frames(tmp_path / "u.bag")
+    assert frame.cloud.shape == (50,)
+    assert np.array_equal(frame.cloud.points, cloud.points)
+    assert np.array_equal(frame.cloud.normals, cloud.normals)
+    assert np.array_equal(frame.cloud.fields["intensity"], cloud.fields["intensity"])
+
+
+def test_tf_pose_every_start_end(tmp_path, mosd_frames):
+    cloud = mosd_frames[0]
+    pose = np.eye(4)
+    pose[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # optical z forward = world y
+    pose[:3, 3] = [0.5, 0.0, 1.2]
+    with BagWriter(tmp_path / "tf.bag") as bag:
+        for i in range(6):
+            bag.write_pose(pose, T0 + i * 10**8)
+            bag.write_cloud("/points", cloud, T0 + i * 10**8)
+    frames = list(BagFrames(tmp_path / "tf.bag", every=2, start=0.05, end=0.45))
+    assert [f.index for f in frames] == [0, 2]  # messages 1..4 in the window, every 2nd
+    assert all(f.pose_source == "tf" for f in frames)
+    assert np.allclose(frames[0].cloud.pose, pose)
+
+
+def test_info_lists_topics(capsys, tmp_path, mosd_frames):
+    with BagWriter(tmp_path / "b.bag") as bag:
+        for i in range(5):
+            bag.write_cloud("/points", mosd_frames[0], T0 + i * 10**8)
+    code, out, _ = run(capsys, "info", tmp_path / "b.bag", "--json")
+    summary = json.loads(out)
+    assert code == 0 and summary["messages"] == 5
+    (topic,) = summary["topics"]
+    assert topic["topic"] == "/points" and topic["count"] == 5
+    assert topic["rate_hz"] == pytest.approx(10.0)
+
+
+def test_missing_topic_lists_the_topics(capsys, tmp_path, mosd_frames):
+    with BagWriter(tmp_path / "b.bag") as bag:
+        bag.write_cloud("/points", mosd_frames[0], T0)
+    code, _, err = run(capsys, "segment", tmp_path / "b.bag", "--topic", "/camera/depth",
+                       "--out", tmp_path / "o")
+    assert_clear_error(code, err, "b.bag", "no topic '/camera/depth'",
+                       "/points (PointCloud2)")
+
+
+def test_depth_without_camera_info_asks_for_intrinsics(capsys, tmp_path, mosd_frames):
+    from rosbags.typesys import Stores, get_typestore
+
+    from objcat.io.bags import IMAGE, depth_image_message
+
+    cloud = mosd_frames[0]
+    with BagWriter(tmp_path / "d.bag") as bag:
+        message = depth_image_message(cloud.points[..., 2], get_typestore(Stores.ROS1_NOETIC),
+                                      T0, "camera")
+        bag.write("/depth/image", message, IMAGE, T0)
+    code, _, err = run(capsys, "segment", tmp_path / "d.bag", "--out", tmp_path / "o")
+    assert_clear_error(code, err, "d.bag", "no CameraInfo", "--intrinsics")
+    camera = fit_intrinsics(cloud.points)
+    (tmp_path / "cam.json").write_text(camera.to_json())
+    frames = list(BagFrames(tmp_path / "d.bag", intrinsics=Intrinsics.from_json_file(
+        tmp_path / "cam.json")))
+    assert len(frames) == 1 and frames[0].cloud.n_valid == cloud.n_valid
+
+
+def test_truncated_bag_keeps_the_frames_before(capsys, tmp_path, mosd_frames):
+    with BagWriter(tmp_path / "full.bag") as bag:
+        for i in range(6):
+            bag.write_cloud("/points", mosd_frames[i % 2], T0 + i * 10**8)
+    data = (tmp_path / "full.bag").read_bytes()
+    (tmp_path / "cut.bag").write_bytes(data[: len(data) * 6 // 10])
+    out = tmp_path / "seg"
+    code, _, err = run(capsys, "segment", tmp_path / "cut.bag", "--out", out,
+                       "--png-every", "0")
+    assert_clear_error(code, err, "cut.bag", "truncated or corrupt after 3 frame(s)")
+    lines = (out / "cut_planes.jsonl").read_text().splitlines()
+    assert [json.loads(line)["index"] for line in lines] == [0, 1, 2]
+
+
+def test_not_a_bag(tmp_path):
+    (tmp_path / "x.bag").write_bytes(b"hello")
+    with pytest.raises(InputError, match="not a readable ROS bag"):
+        summarise_bag(tmp_path / "x.bag")
