@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "objcat.shape.commands",
     "objcat.demo",
     "objcat.scenes.commands",
+    "objcat.sensors.commands",
     "objcat.relational.commands",
     "objcat.ilp.commands",
     "objcat.label.commands",

@@ -1,0 +1,135 @@
+"""Stereo: simulator-rendered textured pairs through OpenCV SGBM give depth whose error
+matches the stereo noise model; ``objcat stereo`` writes the cloud; ``objcat scene`` finds
+the mug on a simulated table seen by the stereo pair."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+from scipy import ndimage
+
+from objcat.cli import main
+from objcat.errors import InputError
+from objcat.io import read_cloud
+from objcat.scenes.shapes import box
+from objcat.sensors.noise import depth_edges
+from objcat.sensors.presets import get_sensor
+from objcat.sensors.simulator import look_at
+from objcat.sensors.stereo import (
+    MatcherParams,
+    StereoCalibration,
+    render_stereo_pair,
+    sgbm_disparity,
+)
+
+SENSOR = get_sensor("stereo")
+CALIB = StereoCalibration(SENSOR.intrinsics, SENSOR.noise.baseline)
+
+
+def home_scene_pair(seed: int):
+    """Scene 0 of the simulator's home family for ``seed``, as a textured stereo pair
+    (benchmarks/stereo.py reports seeds 1-5; the test uses another)."""
+    from objcat.scenes.generate import CONFIGS, generate_scene, scene_rng
+
+    scene = generate_scene(CONFIGS["home"], SENSOR, scene_rng(seed, 0))
+    meshes = [p.mesh for p in scene.objects] + [scene.room]
+    return render_stereo_pair(meshes, CALIB, scene.camera_pose, seed=seed)
+
+
+@pytest.fixture(scope="module")
+def scene_pair():
+    return home_scene_pair(8)
+
+
+def test_depth_error_matches_the_stereo_noise_model(scene_pair):
+    left, right, z = scene_pair
+    params = MatcherParams()
+    d = sgbm_disparity(left, right, params)
+    fb = CALIB.focal_baseline
+    edges = ndimage.binary_dilation(depth_edges(z), iterations=3)
+    with np.errstate(invalid="ignore"):
+        wanted = np.isfinite(z) & (z >= 1.0) & (z <= 2.0) & ~edges
+    wanted[:, : params.num_disparities] = False
+    matched = wanted & np.isfinite(d)
+    assert matched.sum() > 0.9 * wanted.sum() > 10_000
+    error = d[matched] - fb / z[matched]
+    good = np.abs(error) <= 1.0
+    assert good.mean() > 0.98  # few mismatches
+    z_true = z[matched][good]
+    z_error = fb / d[matched][good] - z_true
+    model = z_true**2 * SENSOR.noise.sigma_disparity / fb
+    ratio = np.sqrt(np.mean(z_error**2) / np.mean(model**2))
+    assert 0.8 < ratio < 1.2, ratio
+
+
+def test_cli_stereo_writes_the_cloud(tmp_path, scene_pair, capsys):
+    left, right, z = scene_pair
+    Image.fromarray(left).save(tmp_path / "left.png")
+    Image.fromarray(right).save(tmp_path / "right.png")
+    (tmp_path / "calib.json").write_text(CALIB.to_json())
+    code = main(["stereo", str(tmp_path / "left.png"), str(tmp_path / "right.png"),
+                 "--calib", str(tmp_path / "calib.json"), "--out",
+                 str(tmp_path / "pair.pcd"), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and summary["valid_fraction"] > 0.6
+    cloud = read_cloud(tmp_path / "pair.pcd")
+    assert cloud.shape == (480, 640)
+    both = np.isfinite(cloud.points[..., 2]) & np.isfinite(z)
+    fb = CALIB.focal_baseline  # compare in disparity, where the error does not grow with z
+    assert np.median(np.abs(fb / cloud.points[..., 2][both] - fb / z[both])) < 0.3
+
+
+def test_bad_calibration_is_one_clear_error(tmp_path, capsys):
+    (tmp_path / "calib.json").write_text('{"fx": 500}')
+    Image.fromarray(np.zeros((4, 4), np.uint8)).save(tmp_path / "l.png")
+    code = main(["stereo", str(tmp_path / "l.png"), str(tmp_path / "l.png"), "--calib",
+                 str(tmp_path / "calib.json"), "--out", str(tmp_path / "o.pcd")])
+    err = capsys.readouterr().err
+    assert code == 2 and "calib.json" in err and "baseline" in err
+    with pytest.raises(InputError, match="multiple of 16"):
+        MatcherParams(num_disparities=100)
+
+
+@pytest.mark.slow
+def test_scene_finds_the_mug_on_a_stereo_table(tmp_path, capsys):
+    """The simulated counterpart of ../shared/data/pcl/table_scene_mug_stereo_textured.pcd:
+    a table with a mug seen from 0.75 m, matched by SGBM, then objcat scene with a model
+    database (one procedural model per class)."""
+    from objcat.scenes.objects import make_object
+    from objcat.shape.classes import load_class_table
+    from objcat.shape.database import BuildConfig, build
+    from objcat.shape.sources import procedural_models
+
+    rng = np.random.default_rng(7)
+    table, mug = make_object("table", rng), make_object("mug", rng)
+    h = table.params["height"]
+    place = np.eye(4)
+    if table.params["shape"] == "rectangular":
+        place[:3, 3] = [-table.params["depth"] / 2, -table.params["length"] / 2, 0]
+    on_top = np.eye(4)
+    on_top[2, 3] = h
+    meshes = [table.mesh.transformed(place), mug.mesh.transformed(on_top),
+              box((-3, -3, -0.02), (3, 3, 0))]
+    left, right, _ = render_stereo_pair(meshes, CALIB, look_at((-0.75, 0.1, h + 0.45),
+                                                               (0, 0, h + 0.04)), seed=7)
+    Image.fromarray(left).save(tmp_path / "left.png")
+    Image.fromarray(right).save(tmp_path / "right.png")
+    (tmp_path / "calib.json").write_text(CALIB.to_json())
+    assert main(["stereo", str(tmp_path / "left.png"), str(tmp_path / "right.png"),
+                 "--calib", str(tmp_path / "calib.json"), "--out",
+                 str(tmp_path / "pair.pcd")]) == 0
+    db = tmp_path / "models.db"
+    for _ in build(db, procedural_models(["mug", "cup", "bowl", "cereal_box", "bottle"], 1,
+                                         seed=0), load_class_table(), BuildConfig()):
+        pass
+    capsys.readouterr()
+    assert main(["scene", str(tmp_path / "pair.pcd"), "--db", str(db), "--out",
+                 str(tmp_path / "out"), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    mugs = [d for d in result["detections"] if d["class"] in ("mug", "cup")]
+    assert len(mugs) == 1
+    table_plane = next(p for p in result["support_planes"] if p["id"] == mugs[0]["support"])
+    assert abs(abs(table_plane["offset"]) - 0.45) < 0.05  # the table top, not the floor
