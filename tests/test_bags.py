@@ -196,3 +196,22 @@ def test_not_a_bag(tmp_path):
     (tmp_path / "x.bag").write_bytes(b"hello")
     with pytest.raises(InputError, match="not a readable ROS bag"):
         summarise_bag(tmp_path / "x.bag")
+
+
+def test_simulate_format_bag_matches_the_pcd_frames(tmp_path, capsys):
+    args = ["simulate", "arena", "--scenes", "2", "--seed", "3", "--json"]
+    assert main([*args, "--out", str(tmp_path / "pcd")]) == 0
+    assert main([*args, "--format", "bag", "--out", str(tmp_path / "sim.bag")]) == 0
+    capsys.readouterr()
+    frames = list(BagFrames(tmp_path / "sim.bag", "/camera/depth/points"))
+    depth = list(BagFrames(tmp_path / "sim.bag", "/camera/depth/image_raw"))
+    assert len(frames) == len(depth) == 2
+    for k, (frame, image) in enumerate(zip(frames, depth, strict=True)):
+        cloud = read_cloud(tmp_path / "pcd" / f"scene_{k:04d}.pcd")
+        record = json.loads((tmp_path / "pcd" / f"scene_{k:04d}.json").read_text())
+        assert same_cloud(frame.cloud, cloud)
+        assert frame.pose_source == "tf"
+        assert np.allclose(frame.cloud.pose, record["camera"]["pose"], atol=1e-9)
+        valid = cloud.valid
+        assert np.array_equal(image.cloud.valid, valid)
+        assert np.abs(image.cloud.points[valid] - cloud.points[valid]).max() < 1e-3

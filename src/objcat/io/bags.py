@@ -605,6 +605,16 @@ class _Pending:
     message: object
     colour: object | None = None
     colour_dt: float = np.inf
+    pose: tuple[str, np.ndarray] | None = None
+
+
+def _pose_now(tree: TransformTree, pose_imu: np.ndarray | None, frame_id: str
+              ) -> tuple[str, np.ndarray] | None:
+    """The camera pose when its frame arrives: tf's chain, else the IMU's rotation."""
+    pose = tree.to_root(frame_id)
+    if pose is not None:
+        return "tf", pose
+    return None if pose_imu is None else ("imu", pose_imu)
 
 
 class BagFrames:
@@ -679,7 +689,7 @@ class BagFrames:
                 break
             except _read_errors():
                 if pending is not None:  # the frame read before the damage is whole
-                    yield self._frame(pending, reader, camera, tree, pose_imu, frame_type)
+                    yield self._frame(pending, camera, frame_type)
                 raise
             topic = connection.topic
             if topic == topics.frames:
@@ -687,8 +697,10 @@ class BagFrames:
                 if (seen - 1) % self.every:
                     continue
                 if pending is not None:
-                    yield self._frame(pending, reader, camera, tree, pose_imu, frame_type)
-                pending = _Pending(seen - 1, stamp, reader.deserialize(raw, connection.msgtype))
+                    yield self._frame(pending, camera, frame_type)
+                message = reader.deserialize(raw, connection.msgtype)
+                pending = _Pending(seen - 1, stamp, message,
+                                   pose=_pose_now(tree, pose_imu, message.header.frame_id))
             elif topic == topics.camera_info:
                 if self.intrinsics is None:
                     camera = camera_info_intrinsics(
@@ -704,10 +716,9 @@ class BagFrames:
             elif topic == topics.imu:
                 pose_imu = imu_pose(reader.deserialize(raw, connection.msgtype))
         if pending is not None:
-            yield self._frame(pending, reader, camera, tree, pose_imu, frame_type)
+            yield self._frame(pending, camera, frame_type)
 
-    def _frame(self, pending: _Pending, reader, camera: Intrinsics | None,
-               tree: TransformTree, pose_imu: np.ndarray | None, frame_type):
+    def _frame(self, pending: _Pending, camera: Intrinsics | None, frame_type):
         message = pending.message
         where = f"{self.path}:{self.topics.frames}#{pending.index}"
         if self.topics.msgtype == POINTCLOUD2:
@@ -729,13 +740,10 @@ class BagFrames:
                 rgb = colour_image_rgb(pending.colour, where)
                 colors = rgb if rgb.shape[:2] == depth.shape else None
             cloud = Cloud(points=camera.backproject(depth), colors=colors, intrinsics=camera)
-        pose, pose_source = tree.to_root(message.header.frame_id), "tf"
-        if pose is None and pose_imu is not None:
-            pose, pose_source = pose_imu, "imu"
-        if pose is not None:
+        pose_source = None
+        if pending.pose is not None:
+            pose_source, pose = pending.pose
             cloud = cloud.with_(pose=pose)
-        else:
-            pose_source = None
         return frame_type(cloud=cloud, name=f"frame{pending.index:06d}", index=pending.index,
                           timestamp=(pending.stamp - self._origin) / 1e9,
                           stamp_ns=stamp_ns(message), pose_source=pose_source)
