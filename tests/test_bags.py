@@ -178,16 +178,22 @@ def test_depth_without_camera_info_asks_for_intrinsics(capsys, tmp_path, mosd_fr
     assert len(frames) == 1 and frames[0].cloud.n_valid == cloud.n_valid
 
 
-def test_truncated_bag_keeps_the_frames_before(capsys, tmp_path, mosd_frames):
-    with BagWriter(tmp_path / "full.bag") as bag:
+@pytest.mark.parametrize("name", ["full.bag", "full.mcap"])
+def test_truncated_bag_keeps_the_frames_before(capsys, tmp_path, mosd_frames, name):
+    """A recording cut short: ROS 1 loses its index (written last), MCAP its footer."""
+    with BagWriter(tmp_path / name) as bag:
         for i in range(6):
             bag.write_cloud("/points", mosd_frames[i % 2], T0 + i * 10**8)
-    data = (tmp_path / "full.bag").read_bytes()
-    (tmp_path / "cut.bag").write_bytes(data[: len(data) * 6 // 10])
+    storage = tmp_path / name
+    if storage.is_dir():  # a ROS 2 bag folder: cut its storage file, as a killed recorder
+        storage = next(storage.glob("*.mcap"))
+    data = storage.read_bytes()
+    cut = tmp_path / ("cut" + storage.suffix)
+    cut.write_bytes(data[: len(data) * 6 // 10])
     out = tmp_path / "seg"
-    code, _, err = run(capsys, "segment", tmp_path / "cut.bag", "--out", out,
-                       "--png-every", "0")
-    assert_clear_error(code, err, "cut.bag", "truncated or corrupt after 3 frame(s)")
+    code, _, err = run(capsys, "segment", cut, "--out", out, "--png-every", "0")
+    assert_clear_error(code, err, cut.name, "truncated or corrupt after 3 frame(s)",
+                       "the frames before were processed")
     lines = (out / "cut_planes.jsonl").read_text().splitlines()
     assert [json.loads(line)["index"] for line in lines] == [0, 1, 2]
 

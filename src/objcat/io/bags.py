@@ -104,7 +104,74 @@ def open_bag(path: str | os.PathLike[str]):
     except _read_errors() as exc:
         if ros1 and _has_ros1_magic(path):  # index lost (a truncated recording): scan
             return Ros1Scan(path)
+        if path.suffix.lower() == ".mcap" and path.is_file() and _has_mcap_magic(path):
+            return _open_truncated_mcap(path, exc)
         raise InputError(path, f"not a readable ROS bag ({_describe(exc)})") from None
+    return reader
+
+
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def _has_mcap_magic(path: Path) -> bool:
+    with path.open("rb") as handle:
+        return handle.read(8) == _MCAP_MAGIC
+
+
+def _complete_records_end(bio, start: int, size: int) -> int:
+    """Offset after the last whole top-level MCAP record (opcode, uint64 length, body)."""
+    import struct
+
+    position = start
+    while position + 9 <= size:
+        bio.seek(position)
+        opcode, length = struct.unpack("<BQ", bio.read(9))
+        if opcode == 0x02 or position + 9 + length > size:  # footer, or cut short
+            break
+        position += 9 + length
+    return position
+
+
+def _open_truncated_mcap(path: Path, first_error: BaseException):
+    """An MCAP file without its footer (``ros2 bag record`` killed): rosbags' own
+    summary-less scan, over the whole records before the cut; reading past them raises,
+    so that the stream reports the truncation after yielding the frames before it."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import ReaderError
+    from rosbags.rosbag2.storage_mcap import McapReader
+
+    class TruncatedMcap(McapReader):
+        def _open(self) -> None:
+            bio = self.bio
+            size = bio.seek(0, os.SEEK_END)
+            bio.seek(8)
+            if ord(bio.read(1)) != 0x01:
+                raise ReaderError("MCAP header record missing")
+            self.data_start = 9 + 8 + int.from_bytes(bio.read(8), "little")
+            self.data_end = _complete_records_end(bio, self.data_start, size)
+            self.cut = self.data_end < size
+            self.meta_scan()
+            stats = self.statistics
+            self.connections = [c._replace(msgcount=stats.channel_message_counts.get(c.id, 0))
+                                for c in self.connections]
+            count = stats.message_count
+            self.metadata = self.metadata._replace(
+                duration=stats.end_time - stats.start_time + 1 if count else 0,
+                start_time=stats.start_time if count else 2**63 - 1,
+                end_time=stats.end_time + 1 if count else 0, message_count=count)
+
+        def messages(self, connections, start=None, stop=None):
+            yield from super().messages(connections, start, stop)
+            raise ReaderError(f"MCAP file has no footer and ends inside a record at byte "
+                              f"{self.data_end}" if self.cut else "MCAP file has no footer")
+
+    reader = AnyReader([path])
+    reader.readers[0].storage = TruncatedMcap(path)
+    try:
+        reader.open()
+    except _read_errors() as exc:
+        raise InputError(path, f"not a readable ROS bag ({_describe(first_error)}; "
+                         f"scanning without the footer: {_describe(exc)})") from None
     return reader
 
 

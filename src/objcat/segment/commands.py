@@ -92,14 +92,18 @@ def run_segment_stream(args: argparse.Namespace) -> int:
     frames = frames_from_args(args, args.file)
     params = PRESETS[args.preset]
     stem = args.file.stem or args.file.name
-    keys = ("id", "normal", "offset", "count", "rms", "hull_diameter", "hull_width")
-
     def handle(frame) -> dict:
         segmentation = segment_planes(frame.cloud, params, scene=frame.index)
         handle.last = segmentation
-        data = segmentation.to_dict()
-        return {"planes": [{k: p[k] for k in keys} for p in data["planes"]],
-                "ms": data["ms"]}
+        # not Plane.to_dict: its point indices (300,000 ints a frame) cost more than the
+        # segmentation; a frame's line keeps what describes each plane
+        return {"planes": [{"id": p.id, "normal": p.normal.round(6).tolist(),
+                            "offset": round(float(p.offset), 6), "count": p.count,
+                            "rms": round(float(p.rms), 6),
+                            "hull_diameter": round(float(p.hull_diameter), 6),
+                            "hull_width": round(float(p.hull_width), 6)}
+                           for p in segmentation.planes],
+                "ms": {k: round(float(v), 3) for k, v in segmentation.timings_ms.items()}}
 
     def draw(frame, record) -> None:
         render_segmentation(frame.cloud, handle.last, args.out / f"{stem}_{frame.name}.png",
