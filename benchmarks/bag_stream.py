@@ -32,6 +32,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
 DATA = Path(os.environ.get("OBJCAT_DATA", ROOT.parent / "shared" / "data"))
 if not DATA.is_dir():
     DATA = ROOT.parents[1] / "shared" / "data"

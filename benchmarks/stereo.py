@@ -23,6 +23,10 @@ import statistics
 
 import numpy as np
 
+from objcat import runtime
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
 
 def measure(seed: int) -> dict:
     from scipy import ndimage

@@ -9,13 +9,13 @@ import json
 import numpy as np
 import pytest
 
+from objcat.camera import Intrinsics, fit_intrinsics
 from objcat.cli import main
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io import read_cloud
 from objcat.io.bags import BagFrames, BagWriter, pointcloud2_to_cloud, summarise_bag
 from objcat.io.frames import open_frames
-from objcat.sensors.intrinsics import Intrinsics, fit_intrinsics
 
 BAG_NAMES = ["frames.bag", "frames_db3", "frames.mcap"]  # ROS 1, ROS 2 sqlite3, ROS 2 mcap
 T0 = 1_700_000_000 * 10**9

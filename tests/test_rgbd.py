@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from objcat.camera import fit_intrinsics
 from objcat.cli import main
 from objcat.io import read_cloud
 from objcat.io.frames import open_frames
 from objcat.io.rgbd import TUM_DEPTH_SCALE
-from objcat.sensors.intrinsics import fit_intrinsics
 
 
 @pytest.fixture(scope="module")

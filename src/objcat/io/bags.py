@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
-from objcat.sensors.intrinsics import Intrinsics
 
 POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 IMAGE = "sensor_msgs/msg/Image"

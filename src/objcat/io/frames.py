@@ -14,9 +14,9 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
-from objcat.sensors.intrinsics import Intrinsics
 
 CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
 

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
-from objcat.sensors.intrinsics import Intrinsics
 
 TUM_DEPTH_SCALE = 5000.0
 TUM_ASSOCIATION_S = 0.02

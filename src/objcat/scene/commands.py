@@ -12,28 +12,19 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from objcat.console import print_json, print_table, progress, to_json
 from objcat.errors import InputError
-from objcat.io import read_cloud
 from objcat.io.atomic import atomic_write_text
 from objcat.io.files import read_json
 from objcat.io.frames import add_frame_arguments
-from objcat.scene.evaluate import (
-    MOSD_CLASS_MAP,
-    classification_table,
-    evaluate_frame,
-    extraction_table,
-    ground_truth,
-    plot_pr_curves,
-    pr_curves,
-)
-from objcat.scene.pipeline import CandidateClassifier, ScenePipeline, SceneResult
-from objcat.scene.render import render_scene, save_png
-from objcat.segment.candidates import CandidateExtractor
-from objcat.segment.support import RobotGeometry
+
+if TYPE_CHECKING:
+    from objcat.scene.pipeline import CandidateClassifier, ScenePipeline, SceneResult
+    from objcat.segment.support import RobotGeometry
 
 CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
 
@@ -78,6 +69,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def build_pipeline(args: argparse.Namespace) -> ScenePipeline:
+    from objcat.scene.pipeline import ScenePipeline
+    from objcat.segment.candidates import CandidateExtractor
+
     extractor = CandidateExtractor(tolerance=args.tolerance, min_height=args.min_height,
                                    seed=args.seed)
     classifiers: list[CandidateClassifier] = []
@@ -101,6 +95,8 @@ def class_map(spec: str | None) -> dict[str, str] | None:
     if spec is None:
         return None
     if spec == "mosd":
+        from objcat.scene.evaluate import MOSD_CLASS_MAP
+
         return dict(MOSD_CLASS_MAP)
     path = Path(spec)
     data = read_json(path)
@@ -111,6 +107,8 @@ def class_map(spec: str | None) -> dict[str, str] | None:
 
 def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None:
     """The given robot, else the one a simulator's sidecar describes, else None."""
+    from objcat.segment.support import RobotGeometry
+
     if robot is not None:
         return robot
     sidecar = path.with_suffix(".json")
@@ -126,6 +124,9 @@ def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None
 def process(pipeline: ScenePipeline, path: Path, out: Path,
             robot: RobotGeometry | None) -> tuple[SceneResult, object]:
     """Run one frame and write its JSON and picture; returns (result, cloud)."""
+    from objcat.io.clouds import read_cloud
+    from objcat.scene.render import render_scene, save_png
+
     cloud = read_cloud(path)
     result = pipeline.run(cloud, frame_robot(path, robot), scene=path.stem)
     atomic_write_text(out / f"{path.stem}.json", to_json(result.to_dict()) + "\n")
@@ -168,6 +169,8 @@ def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
     frame) and ``<frame>.png`` every ``--png-every`` frames; the robot is ``--robot``, else
     the frame's tf pose, else found from the floor."""
     from objcat.io.frames import frames_from_args, stream_frames
+    from objcat.scene.render import render_scene, save_png
+    from objcat.segment.support import RobotGeometry
 
     frames = frames_from_args(args, args.path)
 
@@ -195,6 +198,15 @@ def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
 
 def run_scene(args: argparse.Namespace) -> int:
     from objcat.io.frames import is_stream
+    from objcat.scene.evaluate import (
+        classification_table,
+        evaluate_frame,
+        extraction_table,
+        ground_truth,
+        plot_pr_curves,
+        pr_curves,
+    )
+    from objcat.segment.support import RobotGeometry
 
     robot = RobotGeometry.from_json_file(args.robot) if args.robot else None
     if not args.path.exists():

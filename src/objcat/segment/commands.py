@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from objcat.console import print_json, print_table, to_json
-from objcat.io.atomic import atomic_write_text
-from objcat.io.clouds import read_cloud
 from objcat.io.frames import add_frame_arguments
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS
-from objcat.segment.region_growing import Segmentation, segment_planes
-from objcat.segment.render import render_segmentation
+
+if TYPE_CHECKING:
+    from objcat.segment.region_growing import Segmentation
 
 PRESETS = {"kinect": KINECT_PARAMS, "kinect-far": KINECT_FAR_PARAMS, "stereo": STEREO_PARAMS}
 
@@ -56,7 +56,11 @@ def plane_rows(segmentation: Segmentation) -> list[tuple]:
 
 
 def run_segment(args: argparse.Namespace) -> int:
+    from objcat.io.atomic import atomic_write_text
+    from objcat.io.clouds import read_cloud
     from objcat.io.frames import is_stream
+    from objcat.segment.region_growing import segment_planes
+    from objcat.segment.render import render_segmentation
 
     if is_stream(args.file):
         return run_segment_stream(args)
@@ -88,6 +92,8 @@ def run_segment_stream(args: argparse.Namespace) -> int:
     """Segment every frame of a recording: ``<stem>_planes.jsonl`` (one line per frame:
     its planes without their point indices, and timings), a picture every N frames."""
     from objcat.io.frames import frames_from_args, stream_frames
+    from objcat.segment.region_growing import segment_planes
+    from objcat.segment.render import render_segmentation
 
     frames = frames_from_args(args, args.file)
     params = PRESETS[args.preset]

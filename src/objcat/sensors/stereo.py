@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
-from objcat.sensors.intrinsics import Intrinsics
 
 
 @dataclass(frozen=True)
