@@ -26,6 +26,7 @@ COMMAND_MODULES = [
     "objcat.ilp.commands",
     "objcat.label.commands",
     "objcat.scene.commands",
+    "objcat.scene.detect_commands",
     "objcat.experiments.commands",
 ]
 
