@@ -31,6 +31,11 @@ from objcat.scene.rule_scores import (
 from objcat.segment import segment_planes
 from objcat.segment.candidates import OrientedBox, support_box
 
+SCAN = "scan"
+"""Plane ids of a new scan are ``plscan_<k>``: never an id of a training scene
+(``pl<number>_<k>``), so a theory's ground facts (``staircase([pl05_3]).``, the single
+positives no clause generalised) cannot name a plane of the scan."""
+
 
 @dataclass(frozen=True)
 class PlaneDetection:
@@ -71,9 +76,17 @@ class PlaneDetections:
                 "ms": {k: round(float(v), 3) for k, v in self.timings_ms.items()}}
 
 
+def hull_points(planes: Sequence[Plane]) -> np.ndarray:
+    """The planes' convex-hull vertices in the sensor frame: the extremes of their
+    points, a few dozen instead of thousands."""
+    parts = [p.centroid + p.hull @ p.basis if len(p.hull) else p.centroid[None]
+             for p in planes]
+    return np.concatenate(parts).astype(np.float64)
+
+
 def plane_box(points: np.ndarray, floor: Plane | None) -> OrientedBox:
-    """The detection's box: standing on the floor when there is one, else axis-aligned
-    in the sensor frame."""
+    """The detection's box from its points (or their hulls' vertices): standing on the
+    floor when there is one, else axis-aligned in the sensor frame."""
     if floor is not None:
         return support_box(points, floor)
     lo, hi = points.min(axis=0), points.max(axis=0)
@@ -104,7 +117,7 @@ class PlaneSetDetector:
         """The frame's planes, segmented as the rules' dataset was."""
         if cloud.n_valid == 0:
             raise InputError("cloud", "has no valid points")
-        return segment_planes(cloud, self.rules.segmentation).planes
+        return segment_planes(cloud, self.rules.segmentation, scene=SCAN).planes
 
     def detect(self, cloud: Cloud, pose: np.ndarray | None = None) -> PlaneDetections:
         """Segment ``cloud`` (sensor frame; ``pose``: sensor-to-world, z up, if known)
@@ -149,7 +162,7 @@ class PlaneSetDetector:
             rule = theory.rules[number - 1] if theory is not None and number else None
             detections.append(PlaneDetection(
                 verdict.cls, verdict.score, cand.members, tuple(ids[i]), indices,
-                plane_box(points[indices].astype(np.float64), floor_plane),
+                plane_box(hull_points([planes[k] for k in cand.members]), floor_plane),
                 {"class": verdict.cls, "rule": number, "clause": rule.clause if rule else
                  "(oracle)", "pos": rule.pos if rule else None,
                  "neg": rule.neg if rule else None},

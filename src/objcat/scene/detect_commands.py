@@ -40,9 +40,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "and roll_ramp are 'ramp'; a JSON object of class -> class)")
     p.add_argument("--min-points", type=int, default=500,
                    help="evaluation: objects with fewer visible points are not in view")
-    p.add_argument("--oracle", choices=("candidates", "rules"),
-                   help="replace the candidates (by the ground-truth plane sets) or the "
-                        "rules (by a perfect judge) to decompose the loss")
+    p.add_argument("--oracle", choices=("candidates", "rules", "both"),
+                   help="replace the candidates (by the ground-truth plane sets), the "
+                        "rules (by a perfect judge) or both, to decompose the loss")
     p.add_argument("--out", type=Path, default=Path("out/detect"), help="output folder")
     p.add_argument("--no-pictures", action="store_true", help="write no PNG per frame")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
@@ -113,12 +113,11 @@ def run_frame(detector, path: Path, args: argparse.Namespace, classes: list[str]
         result = detector.detect(cloud, sidecar_pose(path))
     else:
         planes = detector.segment(cloud)
-        if args.oracle == "candidates":
-            result = detector.detect_planes(cloud.flat(), planes, up,
-                                            candidates=truth_candidates(planes, truth))
-        else:
-            scorer = perfect_scorer(planes, truth, detector.classes, mapping)
-            result = detector.detect_planes(cloud.flat(), planes, up, scorer=scorer)
+        given = truth_candidates(planes, truth) if args.oracle != "rules" else None
+        scorer = (perfect_scorer(planes, truth, detector.classes, mapping)
+                  if args.oracle != "candidates" else None)
+        result = detector.detect_planes(cloud.flat(), planes, up, candidates=given,
+                                        scorer=scorer)
     frame = {"file": str(path), **result.to_dict()}
     atomic_write_text(args.out / f"{path.stem}.json", to_json(frame) + "\n")
     if not args.no_pictures and (cloud.is_organized or cloud.intrinsics is not None):

@@ -9,6 +9,9 @@ its loss (``objcat detect --oracle``).
   overlaps an object at IoU >= 0.5 gets the object's class with the IoU as its score
   (so the best-fitting candidate wins the overlap resolution), any other candidate no
   class. What is lost here is lost by the candidates (and the segmentation under them).
+- ``both``: the ground-truth plane sets named by the perfect judge. What is lost here is
+  lost by the segmentation alone (objects without planes, or whose planes cover less
+  than half of their points).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from objcat.relational.truth import GroundTruth
 from objcat.scene.plane_sets import PlaneSet
 from objcat.scene.rule_scores import Verdict
 
-ORACLES = ("candidates", "rules")
+ORACLES = ("candidates", "rules", "both")
 
 
 def truth_candidates(planes: Sequence[Plane], truth: GroundTruth) -> list[PlaneSet]:
