@@ -7,10 +7,12 @@ Scenes: the mOSD learn scenes whose objects have a class (boxes and stacked: box
 cylindric: cylindric); fold of a scene = its position in its class's list modulo
 ``--folds``, so every fold holds both classes. An extracted object (IoU >= 0.5) counts
 as correct when its rule-based class is its ground-truth class (no covering rule:
-``unknown``, wrong). With ``--db`` the same candidates are also classified by the model
-database alone and by both (the database's classes mapped to mOSD's, scores averaged).
+``unknown``, wrong). With ``--planes`` the same rules also name ``objcat detect``'s
+plane-set candidates (the table taken as the floor). With ``--db`` the same candidates
+are also classified by the model database alone and by both (the database's classes
+mapped to mOSD's, scores averaged).
 
-    .venv/bin/python benchmarks/scene_rules_cv.py [--folds 4] [--db out/bench/mosd.db]
+    .venv/bin/python benchmarks/scene_rules_cv.py [--folds 4] [--db out/bench/mosd.db] [--planes]
 
 Prints one JSON line per fold and classifier, and the totals.
 """
@@ -28,7 +30,10 @@ from objcat.ilp import Problem, induce
 from objcat.io import read_cloud
 from objcat.io.datasets import object_class, parse_scene_name
 from objcat.relational.dataset import BuildOptions, build_dataset
+from objcat.relational.truth import scene_truth
 from objcat.scene.classify import DatabaseClassifier, RulesClassifier
+from objcat.scene.detect import PlaneSetDetector
+from objcat.scene.detect_eval import match_frame
 from objcat.scene.evaluate import MOSD_CLASS_MAP, evaluate_frame, ground_truth
 from objcat.scene.pipeline import ScenePipeline
 from objcat.segment.candidates import CandidateExtractor
@@ -71,6 +76,22 @@ def score(pipeline: ScenePipeline, files: list[Path]) -> dict[str, list[int]]:
     return counts
 
 
+def score_planes(detector: PlaneSetDetector, files: list[Path]) -> dict[str, list[int]]:
+    """The same counts for ``objcat detect``'s plane-set candidates (the table removed as
+    the floor: the largest plane facing the camera's up)."""
+    counts = {c: [0, 0] for c in CLASSES}
+    for path in files:
+        cloud = read_cloud(path)
+        result = detector.detect(cloud)
+        frame = match_frame([(d.cls, d.indices) for d in result.detections],
+                            scene_truth(cloud, path), CLASSES, min_points=0)
+        for _, cls, _, hit, _ in frame.objects:
+            if hit >= 0:
+                counts[cls][0] += 1
+                counts[cls][1] += frame.detections[hit][0] == cls
+    return counts
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mosd", type=Path, default=DATA / "mosd" / "learn")
@@ -78,6 +99,8 @@ def main() -> None:
     parser.add_argument("--tolerance", type=float, default=0.04)
     parser.add_argument("--db", type=Path, help="also score the model database alone and "
                         "combined with the rules (benchmarks/scene_eval.py builds one)")
+    parser.add_argument("--planes", action="store_true", help="also score the rules on "
+                        "plane-set candidates (objcat detect)")
     args = parser.parse_args()
     fold = folds_of(args.mosd, args.folds)
     extractor = CandidateExtractor(tolerance=args.tolerance)
@@ -95,8 +118,11 @@ def main() -> None:
                 setups["shape"] = ScenePipeline(extractor, [database])
                 setups["both"] = ScenePipeline(extractor, [database, rules],
                                                class_map=MOSD_CLASS_MAP)
+            if args.planes:
+                setups["planes"] = PlaneSetDetector(rules)
             for name, pipeline in setups.items():
-                counts = score(pipeline, test)
+                counts = (score_planes(pipeline, test) if name == "planes"
+                          else score(pipeline, test))
                 for cls, (n, ok) in counts.items():
                     total = totals.setdefault(name, {}).setdefault(cls, [0, 0])
                     total[0] += n

@@ -107,6 +107,8 @@ def test_demo_writes_a_picture(capsys, tmp_path):
     assert code == 0
     assert Image.open(tmp_path / "scene.png").size == (2 * 640 + 8, 480 + 16)
     assert "learned staircase rules, no noise:" in out
+    assert "recognise the objects of a fresh scan" in out
+    assert Image.open(tmp_path / "detect" / "fresh_scan_detections.png").size == (640, 480)
 
 
 # ---------------------------------------------------------------------- bad input

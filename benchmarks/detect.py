@@ -1,0 +1,73 @@
+"""Time plane-set detection after segmentation: candidates, description, rule scores.
+
+Per frame, ``PlaneSetDetector.detect_planes`` (floor removal, adjacency candidates and
+runs, the frame's facts and knowledge base, every theory on every candidate, overlap
+resolution, boxes) on planes segmented beforehand, as the robot's segmentation already
+gives them. Each frame runs ``--repeats`` times after one warm-up pass; the times are
+CPU time of this thread (``time.thread_time``: one core, no waiting for a busy one).
+Prints one JSON line per stage (median ms per frame) and one with the total.
+
+    objcat simulate arena --scenes 220 --seed 11 --out TRAIN
+    objcat dataset build TRAIN --out DS --preset kinect-far
+    objcat learn DS --class C --i 2 --clauselength 6 --minpos 2 --nodes 1000 --out C.pl
+    objcat simulate arena --scenes 10 --seed 12 --out SCANS
+    .venv/bin/python benchmarks/detect.py SCANS --rules-dataset DS --rules staircase.pl ...
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from objcat.io import read_cloud
+from objcat.scene.classify import RulesClassifier
+from objcat.scene.detect import PlaneSetDetector
+from objcat.scene.detect_commands import sidecar_pose
+from objcat.scene.plane_sets import up_in_sensor
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scans", type=Path, help="folder of scans (.pcd)")
+    parser.add_argument("--rules", type=Path, action="append", required=True)
+    parser.add_argument("--rules-dataset", type=Path, required=True)
+    parser.add_argument("--frames", type=int, default=10)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    detector = PlaneSetDetector(RulesClassifier.from_dataset(args.rules, args.rules_dataset))
+    frames = []
+    for path in sorted(args.scans.glob("*.pcd"))[: args.frames]:
+        cloud = read_cloud(path)
+        frames.append((cloud.flat(), detector.segment(cloud), up_in_sensor(sidecar_pose(path))))
+    for points, planes, up in frames:  # warm-up
+        detector.detect_planes(points, planes, up)
+    stages: dict[str, list[float]] = {}
+    totals, counts = [], []
+    for points, planes, up in frames:
+        best = []
+        for _ in range(args.repeats):
+            start = time.thread_time()
+            result = detector.detect_planes(points, planes, up)
+            best.append(1000 * (time.thread_time() - start))
+        totals.append(float(np.median(best)))
+        counts.append((len(planes), len(result.candidates)))
+        for name in ("candidates", "describe", "score"):
+            stages.setdefault(name, []).append(result.timings_ms[name])
+    for name, values in stages.items():
+        print(json.dumps({"stage": name, "median_wall_ms": round(float(np.median(values)), 2)}))
+    print(json.dumps({
+        "benchmark": "detect_after_segmentation", "frames": len(frames),
+        "theories": len(detector.classes),
+        "rules": sum(len(t.general_rules) for t in detector.rules.theories.values()),
+        "planes_median": float(np.median([c[0] for c in counts])),
+        "candidates_median": float(np.median([c[1] for c in counts])),
+        "median_cpu_ms": round(float(np.median(totals)), 2),
+        "max_cpu_ms": round(float(np.max(totals)), 2)}))
+
+
+if __name__ == "__main__":
+    main()
