@@ -23,11 +23,15 @@ from pathlib import Path
 
 import numpy as np
 
-from objcat.io import read_cloud
-from objcat.scene.classify import RulesClassifier
-from objcat.scene.detect import PlaneSetDetector
-from objcat.scene.detect_commands import sidecar_pose
-from objcat.scene.plane_sets import up_in_sensor
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.io import read_cloud  # noqa: E402
+from objcat.scene.classify import RulesClassifier  # noqa: E402
+from objcat.scene.detect import PlaneSetDetector  # noqa: E402
+from objcat.scene.detect_commands import sidecar_pose  # noqa: E402
+from objcat.scene.plane_sets import up_in_sensor  # noqa: E402
 
 
 def main() -> None:
