@@ -22,10 +22,12 @@ COMMAND_MODULES = [
     "objcat.shape.commands",
     "objcat.demo",
     "objcat.scenes.commands",
+    "objcat.sensors.commands",
     "objcat.relational.commands",
     "objcat.ilp.commands",
     "objcat.label.commands",
     "objcat.scene.commands",
+    "objcat.scene.detect_commands",
     "objcat.experiments.commands",
 ]
 
