@@ -100,11 +100,11 @@ class PlaneSetDetector:
         parameters of the dataset they were learned from). params: how candidates are
         formed. min_score: a candidate whose best rule scores at most this is not
         reported (Laplace scores lie in (0, 1); 0.5 means the rule was no better than a
-        coin on its training data).
+        coin on its training data; 0.7 was chosen on simulator seed 12, docs/scene.md).
     """
 
     def __init__(self, rules: RulesClassifier, params: PlaneSetParams | None = None,
-                 min_score: float = 0.5):
+                 min_score: float = 0.7):
         self.rules = rules
         self.params = params or PlaneSetParams(gap=rules.description.adjacency_gap)
         self.min_score = min_score

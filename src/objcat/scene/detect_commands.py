@@ -32,9 +32,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--rules-dataset", type=Path, metavar="DATASET",
                    help="the dataset the rules were learned from: its segmentation and "
                         "description parameters (default: dataset build's defaults)")
-    p.add_argument("--min-score", type=float, default=0.5,
+    p.add_argument("--min-score", type=float, default=0.7,
                    help="report candidates whose best rule scores more than this "
-                        "(default 0.5)")
+                        "(default 0.7, chosen on simulator seed 12)")
     p.add_argument("--class-map", metavar="FILE.json|paper|none", default="paper",
                    help="evaluation: classes counted as one (default 'paper': pitch_ramp "
                         "and roll_ramp are 'ramp'; a JSON object of class -> class)")
@@ -144,7 +144,9 @@ def run_detect(args: argparse.Namespace) -> int:
         raise InputError(args.path, "no such file or folder")
     rules = (RulesClassifier.from_dataset(args.rules, args.rules_dataset)
              if args.rules_dataset else RulesClassifier(args.rules))
-    detector = PlaneSetDetector(rules, min_score=args.min_score)
+    # the perfect judge scores a candidate by its IoU (>= 0.5): no rule threshold applies
+    judged = args.oracle in ("rules", "both")
+    detector = PlaneSetDetector(rules, min_score=0.0 if judged else args.min_score)
     mapping = class_map(args.class_map)
     classes = list(dict.fromkeys(mapping.get(c, c) for c in detector.classes))
     args.out.mkdir(parents=True, exist_ok=True)
