@@ -257,3 +257,36 @@ def test_a_scan_without_planes_gives_no_detections(tmp_path, capsys):
                  str(tmp_path / "out"), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["planes"] == 0 and data["detections"] == []
+
+
+def test_evaluation_counts_matches_support_and_unlearned_objects():
+    """One-to-one matches at IoU >= 0.5; a detection of the floor is ignored, one of an
+    unlearned class (clutter) is a false positive; small objects are not in view."""
+    from objcat.relational.truth import GroundTruth
+    from objcat.scene.detect_eval import class_table, confusion, match_frame
+
+    ids = np.zeros(100, dtype=np.int64)
+    ids[:40] = 1  # floor (support)
+    ids[40:60] = 2  # a wall
+    ids[60:75] = 3  # a box
+    ids[75:90] = 4  # clutter
+    ids[90:93] = 5  # a box with 3 visible points: not in view
+    truth = GroundTruth(ids, {1: "floor", 2: "wall", 3: "box", 4: "clutter", 5: "box"},
+                        frozenset({1}))
+    detections = [("wall", np.arange(40, 58)),     # wall, IoU 0.9: right
+                  ("wall", np.arange(60, 75)),     # the box named wall: wrong
+                  ("box", np.arange(0, 40)),       # the floor: ignored
+                  ("box", np.arange(75, 90)),      # clutter: false positive
+                  ("box", np.arange(93, 100))]     # nothing
+    match = match_frame(detections, truth, ["wall", "box"], min_points=10)
+    assert [o[:2] for o in match.objects] == [(2, "wall"), (3, "box")]
+    assert [d[:2] for d in match.detections] == [("wall", "wall"), ("wall", "box"),
+                                                 ("box", None), ("box", "none"),
+                                                 ("box", "none")]
+    rows = {r["class"]: r for r in class_table([match], ["wall", "box"])}
+    assert (rows["wall"]["recall"], rows["wall"]["precision"]) == (1.0, 0.5)
+    assert (rows["box"]["recall"], rows["box"]["detections"], rows["box"]["correct"]) == (
+        0.0, 2, 0)
+    names, columns, counts = confusion([match], ["wall", "box"])
+    assert names == ["wall", "box", "none"] and columns == ["wall", "box", "missed"]
+    assert counts.tolist() == [[1, 0, 0], [1, 0, 0], [0, 2, 0]]
