@@ -68,7 +68,7 @@ def run_demo(args: argparse.Namespace) -> int:
     from objcat.experiments.experiments import demo as plocrl_demo
 
     plocrl_demo(args.out / "plocrl", args.seed)
-    from objcat.scene.detect_demo import detect_demo
+    from objcat.experiments.detect_demo import detect_demo
 
     picture, rows = detect_demo(args.out / "detect", args.seed)
     print("\nrules learned from simulated arena scans recognise the objects of a fresh scan "
