@@ -49,8 +49,12 @@ class PlaneSetParams:
     other planes parallel to the floor within this height of it are floor too.
     gap: adjacency tolerance (m; the description's ``adjacency_gap``). horizontal_deg /
     vertical_deg: a tread's normal within this angle of up, a riser's within this
-    angle of horizontal. max_component: components with more planes give no
-    neighbourhood sets (a room fused into one group would give hundreds)."""
+    angle of horizontal. parallel_deg / rise_m / run_m: the parts of a run are parallel
+    within this angle, each next one higher by a rise in this range (m) and at most a
+    run further away (m; stairs: rises 10-30 cm, runs 22-35 cm). neighbourhoods /
+    singles: also offer each plane with its neighbours, and each plane alone.
+    max_component: components with more planes give no neighbourhood sets (a room fused
+    into one group would give hundreds)."""
 
     floor_angle_deg: float = 30.0
     floor_level_m: float = 0.05
