@@ -29,7 +29,8 @@ from objcat.relational.describe import PREDICATES, describe
 from objcat.relational.examples import Example, load_examples
 from objcat.relational.facts import FactBase, fact_from_term
 from objcat.relational.prolog import parse_terms
-from objcat.relational.truth import GroundTruth, read_sidecar, scene_truth, step_labels
+from objcat.relational.truth import GroundTruth, scene_truth, step_labels
+from objcat.scenes.record import read_record
 
 SWIPL = shutil.which("swipl")
 
@@ -83,7 +84,7 @@ def test_bad_sidecars_are_input_errors(tmp_path, content, problem):
     path = tmp_path / "scene.json"
     path.write_text(content)
     with pytest.raises(InputError, match=problem):
-        read_sidecar(path)
+        read_record(path)
 
 
 def test_folder_errors(tmp_path):

@@ -317,8 +317,8 @@ def test_evaluation_counts():
                               det([1, 2], "box", 0.8)], [], {})
     from objcat.scene.evaluate import GroundTruth
 
-    truth = GroundTruth(ids, {2: "cylindric", 3: "box"}, "cylindric",
-                        {"mug": "cylindric", "box": "box"})
+    truth = GroundTruth(ids, {2: "cylindric", 3: "box"}, category="cylindric",
+                        class_map={"mug": "cylindric", "box": "box"})
     frame = evaluate_frame(result, truth, "f")
     assert [(o[0], o[4]) for o in frame.objects] == [(2, 0), (3, -1)]  # 3/4 IoU, 1/3 IoU
     row = extraction_table([frame])[0]

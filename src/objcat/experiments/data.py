@@ -25,7 +25,6 @@ from objcat.errors import InputError
 from objcat.experiments.crossval import running
 from objcat.experiments.descriptor import plane_set_descriptor
 from objcat.io.atomic import atomic_write_text
-from objcat.io.pcd import write_pcd
 from objcat.parallel import Executor
 from objcat.relational.dataset import (
     BuildOptions,
@@ -38,8 +37,9 @@ from objcat.relational.dataset import (
 )
 from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import FactBase
-from objcat.relational.truth import NOT_A_CLASS, read_sidecar, sidecar_path
+from objcat.relational.truth import NOT_A_CLASS
 from objcat.scenes.generate import ARENA, generate_scene, render_scene, scene_record, scene_rng
+from objcat.scenes.record import read_record, sidecar_path, write_frame
 from objcat.segment import KINECT_FAR_PARAMS
 from objcat.sensors.presets import get_sensor
 
@@ -130,7 +130,7 @@ def _instance_names(path: Path, key: str) -> dict[int, str]:
     if not side.is_file():
         return {}
     names = {}
-    for obj in read_sidecar(side)["objects"]:
+    for obj in read_record(side)["objects"]:
         instance = obj.get("params", {}).get("instance")
         if instance is not None:
             names[obj["labels"][0] // 10] = str(instance)
@@ -170,9 +170,7 @@ def simulate_to(index: int, spec: SimulationSpec, folder: Path) -> Path:
     scene = generate_scene(config, sensor, rng)
     rendering = render_scene(scene, sensor, int(rng.integers(2**31)), spec.noise)
     record = scene_record(scene, rendering, sensor, index, spec.seed, spec.noise)
-    atomic_write_text(stem.with_suffix(".json"), to_json(record, indent=1) + "\n")
-    write_pcd(rendering.cloud.with_(normals=None), pcd)
-    return pcd
+    return write_frame(stem, rendering.cloud.with_(normals=None), record)
 
 
 def _simulated_scene(index: int, spec: SimulationSpec, folder: Path,

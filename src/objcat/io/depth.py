@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import io
 import os
-from pathlib import Path
 
 import numpy as np
 
@@ -18,14 +17,10 @@ from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes, atomic_write_text
+from objcat.io.files import sidecar_path
 
 MM_PER_M = 1000.0
 MAX_DEPTH_M = 65535 / MM_PER_M
-
-
-def sidecar_path(path: str | os.PathLike[str]) -> Path:
-    """Where the intrinsics of a depth image live: same name, ``.json`` suffix."""
-    return Path(path).with_suffix(".json")
 
 
 def resolve_intrinsics(path: str | os.PathLike[str],

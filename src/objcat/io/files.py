@@ -9,6 +9,12 @@ from pathlib import Path
 from objcat.errors import InputError
 
 
+def sidecar_path(path: str | os.PathLike[str]) -> Path:
+    """The JSON file that describes a frame file: same name, ``.json`` suffix (a depth
+    image's intrinsics, a simulated frame's record)."""
+    return Path(path).with_suffix(".json")
+
+
 def read_bytes(path: str | os.PathLike[str], kind: str = "file") -> bytes:
     """The bytes of ``path``; ``kind`` ("PCD file", ...) words the error for a folder."""
     try:

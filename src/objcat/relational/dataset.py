@@ -62,7 +62,10 @@ class BuildOptions:
 
 
 @dataclass(frozen=True)
-class SceneResult:
+class SceneExamples:
+    """What one scene adds to a dataset: its facts and examples, with counts and times
+    (not :class:`objcat.scene.pipeline.SceneResult`, a frame's detections)."""
+
     key: str
     facts: list
     examples: tuple[Example, ...]
@@ -155,13 +158,13 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
     return planes, facts, truth, (1000 * (middle - start), 1000 * (end - middle))
 
 
-def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneResult:
+def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneExamples:
     """Segment, describe and label one scene file (a task for the executor)."""
     path, number, key = item
     planes, facts, truth, (segment_ms, describe_ms) = analyse_scene_file(path, number, options)
     examples = scene_examples(key, planes, truth, options)
     assigned = len(plane_owners(planes, truth.object_ids))
-    return SceneResult(key, facts.to_json(), tuple(examples), len(planes), assigned,
+    return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), assigned,
                        segment_ms, describe_ms)
 
 
@@ -195,7 +198,7 @@ def _stored_path(file: Path, out_dir: Path) -> str:
 
 def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                   options: BuildOptions | None = None, executor: Executor | None = None
-                  ) -> tuple[ExampleSet, FactBase, list[SceneResult]]:
+                  ) -> tuple[ExampleSet, FactBase, list[SceneExamples]]:
     """Build and write a dataset folder from scene files; returns what was written."""
     options = options or BuildOptions()
     out = Path(out_dir)

@@ -8,7 +8,7 @@ Two sources, both with labels in the mOSD convention (``label`` field: 0 = inval
   the upstream scene numbering gives the class of every object in a scene (box for
   learn 0-24, cylindric for learn 33-44, unknown otherwise; the table is 'table');
 - simulated scenes: a JSON sidecar next to the PCD (``scene.pcd`` -> ``scene.json``) names
-  each object's class and parts (see :func:`read_sidecar`).
+  each object's class and parts (read by :func:`objcat.scenes.record.read_record`).
 
 Step numbers of staircase parts (parts named ``step<k>_...``, e.g. ``step2_riser``) come
 along so that the dataset builder can add the paper's extra positives of consecutive
@@ -20,6 +20,7 @@ no examples by default.
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io import datasets as mosd
 from objcat.io.datasets import TABLE_ID
-from objcat.io.files import read_json
+from objcat.scenes.record import read_record, sidecar_path
 
 NOT_A_CLASS = ("unknown", "invalid")
 ROOM_WALL_IDS = 1000  # + label: the simulator's room walls (labels 2-9), apart from the floor
@@ -41,48 +42,25 @@ class GroundTruth:
     """object_ids: (N,) int, one per point of the flattened cloud, 0 = no object.
     classes: object id -> class name. support: ids of support surfaces (table, floor),
     which give no examples by default. steps: (N,) int step number per point, -1 where
-    the point is not on a numbered step part (None when the scene has no steps)."""
+    the point is not on a numbered step part (None when the scene has no steps).
+    category: the scene's category when the dataset has them (mOSD: boxes, stacked,
+    occluded, cylindric; the simulator's family); class_map: detector classes -> these
+    classes, for scoring detections (None: the same names). One value for the dataset
+    builder and the scene evaluation."""
 
     object_ids: np.ndarray
     classes: dict[int, str]
     support: frozenset[int] = frozenset()
     steps: np.ndarray | None = None
     source: str = ""
+    category: str = ""
+    class_map: Mapping[str, str] | None = None
 
 
 def _labels(cloud: Cloud, path: Path) -> np.ndarray:
     if cloud.labels is None:
         raise InputError(path, "no 'label' field: cannot take ground truth from this cloud")
     return np.asarray(cloud.labels).reshape(-1).astype(np.int64)
-
-
-def sidecar_path(path: str | Path) -> Path:
-    return Path(path).with_suffix(".json")
-
-
-def read_sidecar(path: str | Path) -> dict:
-    """The simulator's JSON sidecar (``objcat simulate``), checked for what we use.
-
-    ``{"support": {"class": "floor"}, "objects": [{"class": "staircase",
-    "labels": [20, 29], "parts": [{"index": 0, "name": "step0_riser", "label": 20}, ...]},
-    ...]}``: an object's id is ``labels[0] // 10``; a part's points carry its ``label``
-    (the units digit is capped at 9, so parts from the tenth on share one label).
-    """
-    data = read_json(path)
-    objects = data.get("objects") if isinstance(data, dict) else None
-    if not isinstance(objects, list):
-        raise InputError(path, "sidecar has no 'objects' list")
-    for obj in objects:
-        labels = obj.get("labels") if isinstance(obj, dict) else None
-        if not (isinstance(labels, list) and labels and isinstance(labels[0], int)
-                and labels[0] >= 20 and isinstance(obj.get("class"), str)):
-            raise InputError(path, f"sidecar object needs 'class' and 'labels' [first, "
-                             f"last] with first >= 20: {str(obj)[:80]}")
-        for part in obj.get("parts", []):
-            if not (isinstance(part, dict) and isinstance(part.get("name"), str)
-                    and isinstance(part.get("label"), int)):
-                raise InputError(path, f"sidecar part needs 'name' and 'label': {part!r}")
-    return data
 
 
 def step_labels(parts: list[dict]) -> dict[int, int]:
@@ -122,7 +100,7 @@ def scene_truth(cloud: Cloud, path: str | Path) -> GroundTruth:
     path = Path(path)
     side = sidecar_path(path)
     if side.is_file():
-        return sidecar_truth(cloud, path, read_sidecar(side))
+        return sidecar_truth(cloud, path, read_record(side))
     if mosd.parse_scene_name(path) is None:
         raise InputError(path, "no ground truth: neither a JSON sidecar nor an mOSD scene "
                          "name (learn<N>.pcd / test<N>.pcd)")

@@ -10,7 +10,6 @@ classes and plots precision-recall curves per class (``pr_curves.png``).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -101,17 +100,17 @@ def class_map(spec: str | None) -> dict[str, str] | None:
 
 def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None:
     """The given robot, else the one a simulator's sidecar describes, else None."""
+    from objcat.scenes.record import camera_pose
     from objcat.segment.support import RobotGeometry
 
     if robot is not None:
         return robot
-    sidecar = path.with_suffix(".json")
-    if not sidecar.is_file():
+    pose = camera_pose(path)
+    if pose is None:
         return None
     try:
-        pose = json.loads(sidecar.read_text())["camera"]["pose"]
-        return RobotGeometry.from_pose(np.asarray(pose, dtype=float))
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+        return RobotGeometry.from_pose(pose)
+    except (TypeError, ValueError):
         return None
 
 

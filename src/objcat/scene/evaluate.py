@@ -16,7 +16,6 @@ combined score for the (mapped) class.
 from __future__ import annotations
 
 import io
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +25,9 @@ import numpy as np
 from objcat.cloud import Cloud
 from objcat.io import datasets
 from objcat.io.atomic import atomic_write_bytes
+from objcat.relational.truth import GroundTruth
 from objcat.scene.pipeline import UNKNOWN, SceneResult
+from objcat.scenes.record import find_record, sidecar_path
 
 #: model-database classes -> mOSD's two classes (its scene categories' objects)
 MOSD_CLASS_MAP = {
@@ -34,19 +35,6 @@ MOSD_CLASS_MAP = {
     "mug": "cylindric", "cup": "cylindric", "bowl": "cylindric", "plate": "cylindric",
     "can": "cylindric", "bottle": "cylindric",
 }
-
-
-@dataclass(frozen=True)
-class GroundTruth:
-    """object_ids: flat per-point ids (0 none, 1 support, >= 2 objects); classes: class of
-    each object id (``unknown`` where the source does not say); category: the scene's
-    category when the dataset has them (mOSD: boxes, stacked, occluded, cylindric);
-    class_map: detector classes -> this ground truth's classes (None: the same names)."""
-
-    object_ids: np.ndarray
-    classes: dict[int, str]
-    category: str = ""
-    class_map: Mapping[str, str] | None = None
 
 
 def ground_truth(cloud: Cloud, path: str | Path) -> GroundTruth | None:
@@ -63,22 +51,18 @@ def ground_truth(cloud: Cloud, path: str | Path) -> GroundTruth | None:
     ids = datasets.object_ids(cloud.labels).reshape(-1)
     present = [int(i) for i in np.unique(ids) if i > datasets.TABLE_ID]
     classes = dict.fromkeys(present, UNKNOWN)
-    sidecar = Path(path).with_suffix(".json")
     parsed = datasets.parse_scene_name(path)
-    if sidecar.is_file():
-        try:
-            data = json.loads(sidecar.read_text())
-            for obj in data.get("objects", []):
-                oid = int(obj["labels"][0]) // 10  # the simulator's labels: 20 + 10 k
-                if oid in classes:
-                    classes[oid] = str(obj["class"])
-            return GroundTruth(ids, classes, str(data.get("family", "")))
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError,
-                IndexError):
-            pass  # a sidecar of another shape: objects stay without classes
-    elif parsed is not None:
+    record = find_record(path)
+    if record is not None:
+        for obj in record["objects"]:
+            oid = obj["labels"][0] // 10  # the simulator's labels: 20 + 10 k
+            if oid in classes:
+                classes[oid] = obj["class"]
+        return GroundTruth(ids, classes, category=str(record.get("family", "")))
+    # a sidecar of another shape: objects stay without classes
+    if parsed is not None and not sidecar_path(path).is_file():
         return GroundTruth(ids, dict.fromkeys(present, datasets.object_class(*parsed)),
-                           datasets.scene_category(*parsed), MOSD_CLASS_MAP)
+                           category=datasets.scene_category(*parsed), class_map=MOSD_CLASS_MAP)
     return GroundTruth(ids, classes)
 
 

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from objcat.console import print_json, print_table, to_json
+from objcat.console import print_json, print_table
 from objcat.errors import InputError
 from objcat.lazy import LazyChoices
 from objcat.parallel import add_execution_arguments, executor_from_args
@@ -41,18 +41,16 @@ def write_scene(index: int, family: str, sensor_name: str, seed: int, noise: boo
                 out: Path, preview: bool) -> tuple[int, int]:
     """Simulate scene ``index`` and write its files; returns (objects, valid points).
     Scenes are independent, so any worker may write any scene."""
-    from objcat.io.atomic import atomic_write_text
-    from objcat.io.pcd import write_pcd
     from objcat.io.pictures import render, save_png
     from objcat.scenes.generate import simulate_scene
+    from objcat.scenes.record import write_frame
     from objcat.sensors.presets import get_sensor
 
     sensor = get_sensor(sensor_name)
     rendering, record = simulate_scene(family, sensor, seed, index, noise)
     cloud = rendering.cloud.with_(normals=None)  # true normals stay out of the dataset
     stem = out / f"scene_{index:04d}"
-    write_pcd(cloud, stem.with_suffix(".pcd"))
-    atomic_write_text(stem.with_suffix(".json"), to_json(record, indent=1) + "\n")
+    write_frame(stem, cloud, record)
     if preview and cloud.n_valid:
         save_png(render(cloud), stem.with_suffix(".png"))  # what `objcat view` draws
     return len(record["objects"]), record["valid_points"]

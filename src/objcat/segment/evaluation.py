@@ -22,6 +22,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from objcat.io import datasets
 from objcat.segment.region_growing import Segmentation
 
 TABLE = 0
@@ -29,8 +30,9 @@ TABLE = 0
 
 def ground_truth_objects(labels: np.ndarray) -> np.ndarray:
     """Flat object ids: -1 for unlabelled points, 0 for the table, k for object k."""
-    labels = np.asarray(labels).reshape(-1).astype(np.int64)
-    return np.where(labels >= 10, labels // 10, np.where(labels > 0, TABLE, -1))
+    ids = datasets.object_ids(np.asarray(labels).reshape(-1)).astype(np.int64)
+    return np.where(ids == datasets.TABLE_ID, TABLE,
+                    np.where(ids == datasets.INVALID_ID, -1, ids))
 
 
 def mosd_category(number: int) -> str:
