@@ -6,7 +6,11 @@ parameter). Everything else is a bug and is allowed to show a traceback.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from os import PathLike
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 class ObjcatError(Exception):
@@ -31,3 +35,14 @@ def check_positive(name: str, value: float, *, allow_zero: bool = False) -> floa
         bound = ">= 0" if allow_zero else "> 0"
         raise InputError(name, f"must be {bound}, got {value!r}")
     return value
+
+
+def lookup(table: Mapping[str, T], name: str, source: str, kind: str) -> T:
+    """``table[name]``, or an InputError from ``source`` listing the known names: the one
+    way every named table (sensors, scene families, object classes, presets) refuses a
+    name it does not know."""
+    try:
+        return table[name]
+    except KeyError:
+        raise InputError(source, f"unknown {kind} {name!r} (known: "
+                         f"{', '.join(sorted(table))})") from None

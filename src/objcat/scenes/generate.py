@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from objcat.errors import InputError
+from objcat.errors import lookup
 from objcat.geometry.mesh import Mesh
 from objcat.scenes.arena import floor_mesh
 from objcat.scenes.objects import SceneObject, make_object
@@ -343,11 +343,7 @@ def scene_record(scene: Scene, rendering: Rendering, sensor: SensorModel, index:
 
 
 def check_family(family: str) -> SceneConfig:
-    try:
-        return CONFIGS[family]
-    except KeyError:
-        raise InputError("family", f"unknown scene family {family!r} (known: "
-                         f"{', '.join(CONFIGS)})") from None
+    return lookup(CONFIGS, family, "family", "scene family")
 
 
 def scene_rng(seed: int, index: int) -> np.random.Generator:

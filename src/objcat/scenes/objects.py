@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from objcat.errors import InputError
+from objcat.errors import InputError, lookup
 from objcat.scenes import arena, home  # noqa: F401  (registers the classes)
 from objcat.scenes.registry import OBJECT_CLASSES, ObjectClass, SceneObject
 
@@ -19,11 +19,7 @@ __all__ = ["OBJECT_CLASSES", "ObjectClass", "SceneObject", "class_size_ranges",
 
 
 def get_class(class_name: str) -> ObjectClass:
-    try:
-        return OBJECT_CLASSES[class_name]
-    except KeyError:
-        raise InputError("class", f"unknown object class {class_name!r} (known: "
-                         f"{', '.join(sorted(OBJECT_CLASSES))})") from None
+    return lookup(OBJECT_CLASSES, class_name, "class", "object class")
 
 
 def make_object(class_name: str, rng: np.random.Generator) -> SceneObject:

@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from objcat.camera import Intrinsics
-from objcat.errors import InputError
+from objcat.errors import InputError, lookup
 from objcat.sensors.noise import (
     NoiseModel,
     StereoNoise,
@@ -69,8 +69,4 @@ SENSORS: dict[str, SensorModel] = {
 
 def get_sensor(name: str) -> SensorModel:
     """The preset called ``name``; InputError listing the known names otherwise."""
-    try:
-        return SENSORS[name]
-    except KeyError:
-        raise InputError("sensor", f"unknown sensor {name!r} (known: "
-                         f"{', '.join(sorted(SENSORS))})") from None
+    return lookup(SENSORS, name, "sensor", "sensor")
