@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError
+from objcat.ilp.settings import DEFAULT_PRESET, PRESETS, preset
 from objcat.lazy import LazyChoices
 from objcat.parallel import add_execution_arguments, executor_from_args
 
@@ -25,6 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cv.add_argument("--classes", nargs="+", help="classes to evaluate (default: all); the "
                     "examples of other classes are left out")
     cv.add_argument("--folds", type=int, default=10)
+    cv.add_argument("--preset", choices=list(PRESETS), default=DEFAULT_PRESET,
+                    help="learner settings (objcat.ilp.settings.PRESETS; default: "
+                         "%(default)s)")
     cv.add_argument("--noise", type=int, default=0,
                     help="negatives a rule may cover (ALEPH's noise, default 0)")
     cv.add_argument("--seed", type=int, default=0, help="seed of the fold shuffle")
@@ -69,6 +73,7 @@ def run_crossval(args: argparse.Namespace) -> int:
     from objcat.experiments.crossval import crossvalidate
     from objcat.experiments.data import open_dataset
     from objcat.experiments.problems import make_problems, plane_sets
+    from objcat.relational.aleph import settings_lines
 
     if args.noise < 0:
         raise InputError("--noise", f"must be >= 0, got {args.noise}")
@@ -82,7 +87,8 @@ def run_crossval(args: argparse.Namespace) -> int:
     if len(set(e.cls for e in dataset.examples.examples)) < 2:
         raise InputError(args.dataset, "one-vs-rest needs examples of at least two classes")
     problems = make_problems(dataset.facts, plane_sets(dataset),
-                             [e.cls for e in dataset.examples.examples], {"noise": args.noise})
+                             [e.cls for e in dataset.examples.examples],
+                             {**dict(settings_lines(preset(args.preset))), "noise": args.noise})
     with executor_from_args(args) as executor:
         cv = crossvalidate(problems, classes, args.folds, args.seed,
                            dataset.groups(args.group_by), executor)

@@ -16,20 +16,17 @@ from typing import TYPE_CHECKING
 from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, Theory
 from objcat.ilp.problem import concept_modes, part_rule
-from objcat.ilp.settings import SEARCH_PARAMS
+from objcat.ilp.settings import DEFAULT_PRESET, PRESETS, SEARCH_PARAMS
 from objcat.ilp.terms import Struct, make_list
-from objcat.relational.aleph import PLANE_MODES, absent_optional, mode_signature
+from objcat.relational.aleph import PLANE_MODES, absent_optional, mode_signature, settings_lines
 from objcat.relational.facts import FactBase
 
 if TYPE_CHECKING:
     from objcat.ilp.estimator import RuleClassifier
 
-LEARN_SETTINGS = {"i": 2, "clauselength": 6, "minpos": 2, "noise": 0, "nodes": 1000}
-"""(ours) Settings of every experiment: ALEPH's i = 2 and minpos 2 as in the exported
-``.b`` files; clauselength 6 (a head, two or three members and two or three relations,
-the length of most of the paper's rules) and 1000 nodes per search. On the ~900-example
-arena set one staircase theory then takes about 7 s; the ``.b`` default of clauselength 8
-and 5000 nodes takes 25 s for a theory of about the same accuracy."""
+LEARN_SETTINGS = dict(settings_lines(PRESETS[DEFAULT_PRESET]))
+"""Settings of every experiment: the default preset (``objcat.ilp.settings``), the
+``set/2`` lines of the exported ``.b`` files."""
 
 DIRECTIONAL = ("dr_xy", "dr_xz")
 SHAPE = ("ratio_xy", "ratio_yz", "ratio_xz", "distributed_along")

@@ -11,12 +11,21 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError
-from objcat.ilp.settings import EVALFNS, SEARCHES
+from objcat.ilp.settings import (
+    DEFAULT_PRESET,
+    EVALFNS,
+    PRESETS,
+    SEARCH_PARAMS,
+    SEARCHES,
+    Settings,
+    preset,
+)
 
 if TYPE_CHECKING:
     from objcat.ilp.engine import KnowledgeBase
@@ -29,13 +38,7 @@ def register(subparsers) -> None:
     learn.add_argument("data", help="ALEPH problem stem (STEM.b, STEM.f, STEM.n), STEM.b, "
                        "or an objcat dataset folder (needs --class)")
     learn.add_argument("--class", dest="cls", help="target predicate (default: the modeh)")
-    for name, kind in (("i", int), ("clauselength", int), ("noise", int), ("minpos", int),
-                       ("minacc", float), ("nodes", int)):
-        learn.add_argument(f"--{name}", type=kind, help=f"ALEPH setting {name} "
-                           "(default: the file's set/2, else ALEPH's default)")
-    learn.add_argument("--evalfn", choices=EVALFNS)
-    learn.add_argument("--search", choices=SEARCHES, help="bf (ALEPH's default): shorter "
-                       "clauses first; heuristic: best scored first")
+    add_settings_arguments(learn)
     learn.add_argument("--background", action="append", default=[], metavar="RULES.pl",
                        help="learned rules to use as background knowledge (repeatable)")
     learn.add_argument("--concept", action="append", default=[], metavar="C",
@@ -59,6 +62,32 @@ def register(subparsers) -> None:
     classify.set_defaults(func=run_classify)
 
 
+def add_settings_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--preset`` and one flag per ALEPH setting, from :class:`Settings`' fields."""
+    parser.add_argument("--preset", choices=list(PRESETS), help="named settings: "
+                        f"{', '.join(PRESETS)} (default: a dataset folder's "
+                        f"{DEFAULT_PRESET}; ALEPH files: their set/2, else ALEPH's)")
+    helps = {"search": "bf (ALEPH's default): shorter clauses first; heuristic: best "
+                       "scored first"}
+    for f in fields(Settings):
+        if f.name not in SEARCH_PARAMS:
+            continue
+        choices = {"evalfn": EVALFNS, "search": SEARCHES}.get(f.name)
+        kind = {"int": int, "float": float}.get(str(f.type), str)
+        parser.add_argument(f"--{f.name}", type=None if choices else kind, choices=choices,
+                            help=helps.get(f.name, f"ALEPH setting {f.name} (default: the "
+                                           "preset, else the file's set/2, else ALEPH's "
+                                           f"{f.default})"))
+
+
+def chosen_settings(args: argparse.Namespace) -> dict[str, object]:
+    """The settings a command line asks for: its preset's, overridden by explicit flags
+    (None where neither says: the problem's own value stays)."""
+    base = preset(args.preset).search_params() if args.preset else {}
+    explicit = {k: getattr(args, k) for k in SEARCH_PARAMS if getattr(args, k) is not None}
+    return {**dict.fromkeys(SEARCH_PARAMS), **base, **explicit}
+
+
 def _add_background(kb: KnowledgeBase, path: str) -> None:
     from objcat.ilp.problem import add_clause_term
     from objcat.ilp.prolog import read_file
@@ -74,8 +103,7 @@ def run_learn(args: argparse.Namespace) -> int:
     from objcat.ilp.problem import Problem
     from objcat.ilp.theory import cover_line, read_theory
 
-    settings = {k: getattr(args, k) for k in ("i", "clauselength", "noise", "minpos",
-                                              "minacc", "nodes", "evalfn", "search")}
+    settings = chosen_settings(args)
     if Path(args.data).is_dir():
         if args.cls is None:
             raise InputError(args.data, "a dataset folder needs --class")

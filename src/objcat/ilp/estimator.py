@@ -32,12 +32,16 @@ def _knowledge_base(background) -> KnowledgeBase:
     return kb
 
 
+_ALEPH = Settings()  # the parameters' defaults: ALEPH's, from the one settings table
+
+
 class RuleClassifier(ClassifierMixin, BaseEstimator):
     """ALEPH-style rule learner for one target; ``X`` holds ground target atoms."""
 
-    def __init__(self, background=None, modes=(), determinations=(), i=2, clauselength=4,
-                 noise=0, minpos=1, minacc=0.0, nodes=5000, evalfn="coverage",
-                 search="bf"):
+    def __init__(self, background=None, modes=(), determinations=(), i=_ALEPH.i,
+                 clauselength=_ALEPH.clauselength, noise=_ALEPH.noise, minpos=_ALEPH.minpos,
+                 minacc=_ALEPH.minacc, nodes=_ALEPH.nodes, evalfn=_ALEPH.evalfn,
+                 search=_ALEPH.search):
         self.background = background
         self.modes = modes
         self.determinations = determinations
@@ -89,8 +93,10 @@ class OneVsRestRules(ClassifierMixin, BaseEstimator):
     data (Laplace estimate of its counts); an example no rule covers gets ``None``.
     """
 
-    def __init__(self, background=None, modes=(), i=2, clauselength=4, noise=0, minpos=1,
-                 minacc=0.0, nodes=5000, evalfn="coverage", search="bf"):
+    def __init__(self, background=None, modes=(), i=_ALEPH.i,
+                 clauselength=_ALEPH.clauselength, noise=_ALEPH.noise, minpos=_ALEPH.minpos,
+                 minacc=_ALEPH.minacc, nodes=_ALEPH.nodes, evalfn=_ALEPH.evalfn,
+                 search=_ALEPH.search):
         self.background = background
         self.modes = modes
         self.i = i

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 
-from objcat.errors import InputError
+from objcat.errors import InputError, lookup
 
 EVALFNS = ("coverage", "compression", "accuracy", "laplace")
 SEARCHES = ("bf", "heuristic")
@@ -40,10 +40,38 @@ class Settings:
             clean[name] = coerce_setting(name, value, source)
         return replace(self, **clean)
 
+    def search_params(self) -> dict[str, object]:
+        """The settings that steer the search, by name (:data:`SEARCH_PARAMS`)."""
+        return {name: getattr(self, name) for name in SEARCH_PARAMS}
+
 
 #: The settings that steer the search: every ``Settings`` field but ``verbosity``; the
 #: estimators' parameters and the CLI's flags.
 SEARCH_PARAMS = tuple(f.name for f in fields(Settings) if f.name != "verbosity")
+
+PRESETS: dict[str, Settings] = {
+    "aleph": Settings(),
+    "paper": Settings(clauselength=8, minpos=2, nodes=5000),
+    "quick": Settings(clauselength=6, minpos=2, nodes=1000),
+}
+"""Named settings. ``aleph``: ALEPH's own defaults (an ALEPH ``.b`` file without
+``set/2``). For plane sets (ours): i = 2 gives the two variable layers a member/angle
+chain needs and minpos 2 stops single-example rules; ``paper`` has clauselength 8, which
+fits the paper's longest rules (a head, three members and four relations), and 5000
+nodes; ``quick`` clauselength 6 (a head, two or three members and two or three
+relations, the length of most of the paper's rules) and 1000 nodes: on the ~900-example
+arena set a staircase theory takes about 7 s instead of 25 s, of about the same accuracy
+(docs/experiments.md has the measurement)."""
+
+DEFAULT_PRESET = "quick"
+"""The one default of everything that learns from plane-set datasets: ``objcat learn
+DATASET``, ``objcat crossval``, ``objcat experiment``, and the ``set/2`` lines of the
+``.b`` files ``objcat dataset export`` writes."""
+
+
+def preset(name: str) -> Settings:
+    """The named :data:`PRESETS` entry (InputError naming ``--preset`` otherwise)."""
+    return lookup(PRESETS, name, "--preset", "preset")
 
 
 def coerce_setting(name: str, value, source: str):

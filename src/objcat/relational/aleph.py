@@ -27,7 +27,7 @@ from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.problem import Problem, python_term, read_background
 from objcat.ilp.prolog import parse_text
-from objcat.ilp.settings import Settings
+from objcat.ilp.settings import DEFAULT_PRESET, PRESETS, Settings
 from objcat.ilp.terms import Struct, make_list
 from objcat.io.atomic import atomic_write_text
 from objcat.relational.dataset import load_dataset
@@ -63,11 +63,15 @@ def absent_optional(facts: FactBase) -> tuple[str, ...]:
 
 INTERSECT_MODE = ("1", "intersect(+planeset, +planeset)")
 SUBSET_MODES = (("*", "subset(-planeset, +planeset)"), INTERSECT_MODE)
-DEFAULT_SETTINGS = (("i", 2), ("clauselength", 8), ("minpos", 2), ("noise", 0),
-                    ("nodes", 5000))
-"""(ours) ALEPH settings written to every .b: i=2 gives the two variable layers a
-member/angle chain needs; clauselength 8 fits the paper's longest rules (a head, three
-member literals and four relations); minpos 2 stops single-example rules."""
+WRITTEN_SETTINGS = ("i", "clauselength", "minpos", "noise", "nodes")
+"""The settings every .b file states with ``set/2`` (the others stay ALEPH's defaults);
+their values come from a :data:`objcat.ilp.settings.PRESETS` entry, by default
+:data:`~objcat.ilp.settings.DEFAULT_PRESET`."""
+
+
+def settings_lines(settings: Settings) -> list[tuple[str, object]]:
+    """(name, value) of the ``set/2`` directives a .b file gets for ``settings``."""
+    return [(name, getattr(settings, name)) for name in WRITTEN_SETTINGS]
 
 DEFINITIONS = """\
 % n_of_parts(+PlaneSet, -N): the number of planes in a plane set.
@@ -115,7 +119,7 @@ def example_term(cls: str, plane_ids: Sequence[str]) -> str:
 
 
 def background_text(cls: str, facts: FactBase, *, subsets: bool = False,
-                    settings: Iterable[tuple[str, object]] = DEFAULT_SETTINGS) -> str:
+                    settings: Settings | None = None) -> str:
     """The ``.b`` file of ``cls``: directives, definitions, then facts grouped by predicate.
 
     ``subsets`` adds the modes for subset/2 and intersect/2 (the paper's concept reuse,
@@ -130,7 +134,9 @@ def background_text(cls: str, facts: FactBase, *, subsets: bool = False,
     lines += [f":- modeb({recall}, {mode})." for recall, mode in modes]
     signatures = [mode_signature(m) for _, m in modes]
     lines += [""] + [f":- determination({head}/1, {p}/{a})." for p, a in signatures]
-    lines += [""] + [f":- set({name}, {format_term(value)})." for name, value in settings]
+    settings = PRESETS[DEFAULT_PRESET] if settings is None else settings
+    lines += [""] + [f":- set({name}, {format_term(value)})."
+                     for name, value in settings_lines(settings)]
     lines += ["", DEFINITIONS]
     present = set(facts.signatures())
     missing = [f"{p}/{a}" for p, a in map(mode_signature, (m for _, m in PLANE_MODES[2:]))
@@ -163,7 +169,7 @@ def split_one_vs_rest(dataset: ExampleSet, cls: str) -> tuple[list[Example], lis
 
 def write_aleph(dataset: ExampleSet, facts: FactBase, out_dir: str | os.PathLike[str],
                 classes: Sequence[str] | None = None, *, subsets: bool = False,
-                settings: Iterable[tuple[str, object]] = DEFAULT_SETTINGS) -> list[AlephFiles]:
+                settings: Settings | None = None) -> list[AlephFiles]:
     """Write ``<class>.b/.f/.n`` per class (all classes of the dataset by default)."""
     known = dataset.classes
     classes = list(classes) if classes else known
@@ -178,7 +184,6 @@ def write_aleph(dataset: ExampleSet, facts: FactBase, out_dir: str | os.PathLike
     background = facts_for_planes(facts, used)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    settings = tuple(settings)
     written = []
     for cls in classes:
         pos, neg = split_one_vs_rest(dataset, cls)
