@@ -42,9 +42,9 @@ if not DATA.is_dir():
 
 
 def make_bag(path: Path, frames: int) -> None:
+    from objcat.camera import fit_intrinsics
     from objcat.io import read_cloud
     from objcat.io.bags import BagWriter
-    from objcat.sensors.intrinsics import fit_intrinsics
 
     clouds = []
     for n in range(10):

@@ -42,7 +42,8 @@ def unit(path: Path) -> str:
     """The layer unit of a source file: its stage folder or top-level module, except
     that commands modules and the demo are part of the command line."""
     rel = path.relative_to(ROOT)
-    if rel.name == "commands.py" or rel.as_posix() in ("demo.py", "scene/demo_scene.py"):
+    if rel.name.endswith("commands.py") or rel.as_posix() in (
+            "demo.py", "scene/demo_scene.py", "scene/detect_demo.py"):
         return "commands"
     return rel.parts[0] if len(rel.parts) > 1 else rel.stem
 

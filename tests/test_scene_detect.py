@@ -245,7 +245,7 @@ def test_a_theory_over_unknown_predicates_is_one_clear_error(frame, tmp_path, ca
 
 
 def test_a_scan_without_planes_gives_no_detections(tmp_path, capsys):
-    from objcat.sensors.intrinsics import Intrinsics
+    from objcat.camera import Intrinsics
 
     k = Intrinsics(64, 48, 52.5, 52.5, 31.5, 23.5)
     depth = np.full((48, 64), np.nan)

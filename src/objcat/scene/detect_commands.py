@@ -10,7 +10,6 @@ IoU >= 0.5 (``evaluation.json``) and a confusion matrix (``confusion.png``).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
@@ -63,20 +62,6 @@ def class_map(spec: str) -> dict[str, str]:
     return data
 
 
-def sidecar_pose(path: Path):
-    """The camera's sensor-to-world pose from a simulator's sidecar, or None."""
-    import numpy as np
-
-    sidecar = path.with_suffix(".json")
-    if not sidecar.is_file():
-        return None
-    try:
-        pose = np.asarray(json.loads(sidecar.read_text())["camera"]["pose"], dtype=float)
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError):
-        return None
-    return pose if pose.shape == (4, 4) else None
-
-
 def frame_truth(cloud, path: Path):
     """The frame's ground truth, or None when it has none."""
     from objcat.errors import InputError
@@ -101,6 +86,7 @@ def run_frame(detector, path: Path, args: argparse.Namespace, classes: list[str]
     from objcat.scene.oracle import perfect_scorer, truth_candidates
     from objcat.scene.plane_sets import up_in_sensor
     from objcat.scene.render import save_png
+    from objcat.scenes.record import camera_pose
 
     cloud = read_cloud(path)
     truth = frame_truth(cloud, path)
@@ -108,9 +94,9 @@ def run_frame(detector, path: Path, args: argparse.Namespace, classes: list[str]
         from objcat.errors import InputError
 
         raise InputError(path, "--oracle needs ground truth (a sidecar or an mOSD name)")
-    up = up_in_sensor(sidecar_pose(path))
+    up = up_in_sensor(camera_pose(path))
     if args.oracle is None:
-        result = detector.detect(cloud, sidecar_pose(path))
+        result = detector.detect(cloud, camera_pose(path))
     else:
         planes = detector.segment(cloud)
         given = truth_candidates(planes, truth) if args.oracle != "rules" else None

@@ -21,14 +21,15 @@ def detect_demo(out: str | Path, seed: int = 0, scenes: int = 12) -> tuple[Path,
     from objcat.console import to_json
     from objcat.experiments.data import SimulationSpec, simulate_to, simulated_dataset
     from objcat.experiments.problems import LEARN_SETTINGS
-    from objcat.ilp import Problem, induce
+    from objcat.ilp import induce
     from objcat.io import read_cloud
     from objcat.io.atomic import atomic_write_text
+    from objcat.relational.aleph import dataset_problem
     from objcat.scene.classify import RulesClassifier
     from objcat.scene.detect import PlaneSetDetector
-    from objcat.scene.detect_commands import sidecar_pose
     from objcat.scene.detect_render import render_detections
     from objcat.scene.render import save_png
+    from objcat.scenes.record import camera_pose
 
     out = Path(out)
     spec = SimulationSpec(scenes=scenes, seed=seed, floor_classes=DEMO_CLASSES,
@@ -38,7 +39,7 @@ def detect_demo(out: str | Path, seed: int = 0, scenes: int = 12) -> tuple[Path,
     for cls in DEMO_CLASSES:
         if cls not in dataset.classes:
             continue
-        theory = induce(Problem.from_dataset(dataset.folder, cls, **LEARN_SETTINGS))
+        theory = induce(dataset_problem(dataset.folder, cls, **LEARN_SETTINGS))
         theory.write(out / f"{cls}.pl")
         rules.append(out / f"{cls}.pl")
     fresh = simulate_to(0, SimulationSpec(scenes=1, seed=seed + 1000,
@@ -46,7 +47,7 @@ def detect_demo(out: str | Path, seed: int = 0, scenes: int = 12) -> tuple[Path,
                         out / "fresh")
     detector = PlaneSetDetector(RulesClassifier.from_dataset(rules, dataset.folder))
     cloud = read_cloud(fresh)
-    result = detector.detect(cloud, sidecar_pose(fresh))
+    result = detector.detect(cloud, camera_pose(fresh))
     picture = out / "fresh_scan_detections.png"
     save_png(render_detections(cloud, result, detector.classes), picture)
     atomic_write_text(out / "fresh_scan_detections.json", to_json(result.to_dict()) + "\n")

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from objcat.console import print_json, print_table
+from objcat.console import print_json, print_table, to_json
 from objcat.errors import InputError
 from objcat.lazy import LazyChoices
 from objcat.parallel import add_execution_arguments, executor_from_args

@@ -77,7 +77,7 @@ def camera_pose(frame: str | os.PathLike[str]) -> np.ndarray | None:
     if not side.is_file():
         return None
     try:
-        data = read_json(side)
-        return np.asarray(data["camera"]["pose"], dtype=float)
+        pose = np.asarray(read_json(side)["camera"]["pose"], dtype=float)
     except (InputError, KeyError, TypeError, ValueError):
         return None
+    return pose if pose.shape == (4, 4) else None
