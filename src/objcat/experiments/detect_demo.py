@@ -21,9 +21,10 @@ def detect_demo(out: str | Path, seed: int = 0, scenes: int = 12) -> tuple[Path,
     from objcat.console import to_json
     from objcat.experiments.data import SimulationSpec, simulate_to, simulated_dataset
     from objcat.experiments.problems import LEARN_SETTINGS
-    from objcat.ilp import Problem, induce
+    from objcat.ilp import induce
     from objcat.io import read_cloud
     from objcat.io.atomic import atomic_write_text
+    from objcat.relational.aleph import dataset_problem
     from objcat.scene.classify import RulesClassifier
     from objcat.scene.detect import PlaneSetDetector
     from objcat.scene.detect_commands import sidecar_pose
@@ -38,7 +39,7 @@ def detect_demo(out: str | Path, seed: int = 0, scenes: int = 12) -> tuple[Path,
     for cls in DEMO_CLASSES:
         if cls not in dataset.classes:
             continue
-        theory = induce(Problem.from_dataset(dataset.folder, cls, **LEARN_SETTINGS))
+        theory = induce(dataset_problem(dataset.folder, cls, **LEARN_SETTINGS))
         theory.write(out / f"{cls}.pl")
         rules.append(out / f"{cls}.pl")
     fresh = simulate_to(0, SimulationSpec(scenes=1, seed=seed + 1000,
