@@ -221,3 +221,30 @@ def test_simulate_format_bag_matches_the_pcd_frames(tmp_path, capsys):
         valid = cloud.valid
         assert np.array_equal(image.cloud.valid, valid)
         assert np.abs(image.cloud.points[valid] - cloud.points[valid]).max() < 1e-3
+
+
+def test_imu_orientation_gives_the_rotation_without_tf(tmp_path, mosd_frames):
+    from scipy.spatial.transform import Rotation
+
+    from objcat.io.bags import IMU
+
+    rotation = Rotation.from_euler("x", -110, degrees=True)  # looking down at the floor
+    x, y, z, w = rotation.as_quat()
+    with BagWriter(tmp_path / "imu.bag") as bag:
+        types = bag.typestore.types
+        imu = types[IMU](
+            header=types["std_msgs/msg/Header"](
+                seq=0, stamp=types["builtin_interfaces/msg/Time"](sec=1, nanosec=0),
+                frame_id="camera"),
+            orientation=types["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+            orientation_covariance=np.zeros(9), angular_velocity=types[
+                "geometry_msgs/msg/Vector3"](x=0, y=0, z=0),
+            angular_velocity_covariance=np.zeros(9), linear_acceleration=types[
+                "geometry_msgs/msg/Vector3"](x=0, y=0, z=9.81),
+            linear_acceleration_covariance=np.zeros(9))
+        bag.write("/imu", imu, IMU, T0)
+        bag.write_cloud("/points", mosd_frames[0], T0 + 10**7)
+    (frame,) = BagFrames(tmp_path / "imu.bag")
+    assert frame.pose_source == "imu"
+    assert np.allclose(frame.cloud.pose[:3, :3], rotation.as_matrix())
+    assert np.allclose(frame.cloud.pose[:3, 3], 0)

@@ -133,3 +133,18 @@ def test_scene_finds_the_mug_on_a_stereo_table(tmp_path, capsys):
     assert len(mugs) == 1
     table_plane = next(p for p in result["support_planes"] if p["id"] == mugs[0]["support"])
     assert abs(abs(table_plane["offset"]) - 0.45) < 0.05  # the table top, not the floor
+
+
+def test_folder_of_pairs_streams_like_depth(tmp_path, scene_pair, capsys):
+    left, right, _ = scene_pair
+    for side, image in (("left", left), ("right", right)):
+        (tmp_path / side).mkdir()
+        for name in ("000", "001"):
+            Image.fromarray(image).save(tmp_path / side / f"{name}.png")
+    (tmp_path / "calib.json").write_text(CALIB.to_json())
+    code = main(["segment", str(tmp_path), "--preset", "stereo", "--out",
+                 str(tmp_path / "out"), "--png-every", "0", "--json"])
+    assert code == 0 and json.loads(capsys.readouterr().out)["frames"] == 2
+    lines = (tmp_path / "out" / f"{tmp_path.name}_planes.jsonl").read_text().splitlines()
+    assert [json.loads(line)["frame"] for line in lines] == ["000", "001"]
+    assert all(json.loads(line)["planes"] for line in lines)

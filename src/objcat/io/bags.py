@@ -709,13 +709,29 @@ class BagFrames:
             self.counts = {name: info.msgcount for name, info in reader.topics.items()}
             self.topics = choose_topics(types, topic, self.path, colour_topic)
             self._origin = reader.start_time
-        finally:
+        except BaseException:
             reader.close()
+            raise
+        # kept open for the first pass: opening reads the whole index of a ROS 1 bag
+        self._reader = reader
         if self.topics.msgtype == IMAGE and self.topics.camera_info is None and \
                 intrinsics is None:
+            self.close()
             raise InputError(self.path, f"depth topic {self.topics.frames!r} has no "
                              "CameraInfo in this bag: give the camera with --intrinsics "
                              "FILE.json")
+
+    def close(self) -> None:
+        """Close the reader kept open for the first pass, if it was never iterated."""
+        if self._reader is not None:
+            self._reader.close()
+            self._reader = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown: nothing left to close
+            pass
 
     def __len__(self) -> int:
         """Frames the stream will yield at most (before --start/--end)."""
@@ -725,7 +741,9 @@ class BagFrames:
         from objcat.io.frames import Frame
 
         yielded = 0
-        reader = open_bag(self.path)
+        reader, self._reader = self._reader, None
+        if reader is None:
+            reader = open_bag(self.path)
         try:
             for frame in self._frames(reader, Frame):
                 yielded += 1

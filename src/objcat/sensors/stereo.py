@@ -221,3 +221,42 @@ def _translation(x: float) -> np.ndarray:
     matrix = np.eye(4)
     matrix[0, 3] = x
     return matrix
+
+
+# ------------------------------------------------------------------ folders of pairs
+def is_stereo_folder(path: Path) -> bool:
+    """``left/NAME.png`` and ``right/NAME.png`` with a ``calib.json``."""
+    path = Path(path)
+    return path.is_dir() and (path / "left").is_dir() and (path / "right").is_dir() and \
+        (path / "calib.json").is_file()
+
+
+class StereoFolderFrames:
+    """The frames of a folder of rectified pairs (``left/``, ``right/``, ``calib.json``),
+    matched one pair at a time in file-name order, like a stream of depth frames."""
+
+    def __init__(self, folder: str | os.PathLike[str], every: int = 1,
+                 params: MatcherParams = MatcherParams()):
+        self.folder = Path(folder)
+        self.calibration = StereoCalibration.from_json_file(self.folder / "calib.json")
+        self.params = params
+        lefts = sorted((self.folder / "left").glob("*.png"))
+        missing = [p.name for p in lefts if not (self.folder / "right" / p.name).is_file()]
+        if missing:
+            raise InputError(self.folder / "right", f"has no image for left "
+                             f"{', '.join(missing[:3])}")
+        if not lefts:
+            raise InputError(self.folder / "left", "holds no PNG images")
+        self.pairs = list(enumerate(lefts))[::every]
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    def __iter__(self):
+        from objcat.io.frames import Frame
+
+        for index, left in self.pairs:
+            right = self.folder / "right" / left.name
+            cloud = stereo_cloud(read_image(left), read_image(right), self.calibration,
+                                 self.params)
+            yield Frame(cloud=cloud, name=left.stem, index=index, path=left)
