@@ -248,3 +248,20 @@ def test_imu_orientation_gives_the_rotation_without_tf(tmp_path, mosd_frames):
     assert frame.pose_source == "imu"
     assert np.allclose(frame.cloud.pose[:3, :3], rotation.as_matrix())
     assert np.allclose(frame.cloud.pose[:3, 3], 0)
+
+
+def test_scene_streams_a_simulated_bag(tmp_path, capsys):
+    """objcat scene on a bag: one JSON line per frame with its timestamp, a picture every
+    N frames, the robot's camera height from the tf pose."""
+    assert main(["simulate", "home", "--scenes", "3", "--seed", "5", "--format", "bag",
+                 "--out", str(tmp_path / "sim.bag"), "--json"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "run"
+    code, stdout, _ = run(capsys, "scene", tmp_path / "sim.bag", "--topic",
+                          "/camera/depth/points", "--out", out, "--png-every", "2", "--json")
+    summary = json.loads(stdout)
+    assert code == 0 and summary["frames"] == 3 and summary["frames_per_second"] > 0
+    lines = [json.loads(line) for line in (out / "detections.jsonl").read_text().splitlines()]
+    assert [line["timestamp"] for line in lines] == [0.0, 0.1, 0.2]
+    assert all(line["supports"] >= 1 for line in lines)
+    assert sorted(p.name for p in out.glob("*.png")) == ["frame000000.png", "frame000002.png"]
