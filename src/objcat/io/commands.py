@@ -162,8 +162,8 @@ def picture_of(cloud: Cloud, modes: tuple[str, ...] | None, source: Path) -> np.
 
 def run_view_stream(args: argparse.Namespace) -> int:
     """A picture per frame of a recording: ``<out stem>_<frame>.png``."""
-    from objcat.io.frames import frames_from_args
     from objcat.io.pictures import save_png
+    from objcat.sensors.recordings import frames_from_args
 
     written = 0
     modes = tuple(args.mode) if args.mode else None
@@ -178,8 +178,8 @@ def run_view_stream(args: argparse.Namespace) -> int:
 def run_view(args: argparse.Namespace) -> int:
     from objcat.camera import Intrinsics
     from objcat.io.clouds import read_cloud
-    from objcat.io.frames import is_stream
     from objcat.io.pictures import save_png
+    from objcat.sensors.recordings import is_stream
 
     if is_stream(args.file):
         return run_view_stream(args)

@@ -2,9 +2,10 @@
 
 A single cloud file is one frame; a folder of cloud files, a ROS bag
 (:mod:`objcat.io.bags`), a TUM RGB-D folder or a folder of depth/colour PNG pairs
-(:mod:`objcat.io.rgbd`) and a folder of rectified stereo pairs
-(:mod:`objcat.sensors.stereo`) are streams. A stream is read lazily, so a command that handles
-each frame and lets it go runs in constant memory however long the recording is.
+(:mod:`objcat.io.rgbd`) are streams; :mod:`objcat.sensors.recordings` adds folders of
+rectified stereo pairs, whose matcher lives in the sensor layer above this one. A stream
+is read lazily, so a command that handles each frame and lets it go runs in constant
+memory however long the recording is.
 """
 
 from __future__ import annotations
@@ -61,14 +62,12 @@ class FileFrames:
 
 
 def is_stream(path: str | os.PathLike[str]) -> bool:
-    """A bag, an RGB-D folder or a folder of stereo pairs, not a single cloud file."""
+    """A bag or an RGB-D folder, not a single cloud file (folders of stereo pairs:
+    :func:`objcat.sensors.recordings.is_stream`)."""
     from objcat.io.bags import is_bag
     from objcat.io.rgbd import is_pair_folder, is_tum_folder
-    from objcat.sensors.stereo import is_stereo_folder
-
     path = Path(path)
-    return is_bag(path) or is_tum_folder(path) or is_pair_folder(path) or \
-        is_stereo_folder(path)
+    return is_bag(path) or is_tum_folder(path) or is_pair_folder(path)
 
 
 def open_frames(path: str | os.PathLike[str], topic: str | None = None, every: int = 1,
@@ -91,12 +90,6 @@ def open_frames(path: str | os.PathLike[str], topic: str | None = None, every: i
         raise InputError("--topic", f"{path} is not a ROS bag; --topic needs one")
     if is_tum_folder(path) or is_pair_folder(path):
         return FolderFrames(path, every, start, end, intrinsics)
-    from objcat.sensors.stereo import StereoFolderFrames, is_stereo_folder
-
-    if is_stereo_folder(path):
-        if start is not None or end is not None:
-            raise InputError("--start", f"{path}: stereo pair folders have no timestamps")
-        return StereoFolderFrames(path, every)
     if start is not None or end is not None:
         raise InputError("--start", f"{path} has no timestamps (a bag or TUM folder has)")
     if not path.exists():
@@ -127,13 +120,6 @@ def add_frame_arguments(parser: argparse.ArgumentParser, intrinsics: bool = True
     if intrinsics:
         group.add_argument("--intrinsics", type=Path,
                            help="camera JSON for depth images without CameraInfo")
-
-
-def frames_from_args(args: argparse.Namespace, path: Path):
-    """``open_frames`` with a command's parsed recording options."""
-    return open_frames(path, topic=args.topic, every=args.every, start=args.start,
-                       end=args.end, intrinsics=getattr(args, "intrinsics", None),
-                       colour_topic=args.colour_topic)
 
 
 def stream_frames(frames, handle, jsonl: Path, desc: str, png_every: int = 0,

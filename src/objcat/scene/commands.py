@@ -167,9 +167,10 @@ def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
     """A recording frame by frame: ``detections.jsonl`` (timestamp and detections per
     frame) and ``<frame>.png`` every ``--png-every`` frames; the robot is ``--robot``, else
     the frame's tf pose, else found from the floor."""
-    from objcat.io.frames import frames_from_args, stream_frames
+    from objcat.io.frames import stream_frames
     from objcat.scene.render import render_scene, save_png
     from objcat.segment.support import RobotGeometry
+    from objcat.sensors.recordings import frames_from_args
 
     frames = frames_from_args(args, args.path)
 
@@ -196,7 +197,6 @@ def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
 
 
 def run_scene(args: argparse.Namespace) -> int:
-    from objcat.io.frames import is_stream
     from objcat.scene.evaluate import (
         classification_table,
         evaluate_frame,
@@ -206,6 +206,7 @@ def run_scene(args: argparse.Namespace) -> int:
         pr_curves,
     )
     from objcat.segment.support import RobotGeometry
+    from objcat.sensors.recordings import is_stream
 
     robot = RobotGeometry.from_json_file(args.robot) if args.robot else None
     if not args.path.exists():

@@ -58,9 +58,9 @@ def plane_rows(segmentation: Segmentation) -> list[tuple]:
 def run_segment(args: argparse.Namespace) -> int:
     from objcat.io.atomic import atomic_write_text
     from objcat.io.clouds import read_cloud
-    from objcat.io.frames import is_stream
     from objcat.segment.region_growing import segment_planes
     from objcat.segment.render import render_segmentation
+    from objcat.sensors.recordings import is_stream
 
     if is_stream(args.file):
         return run_segment_stream(args)
@@ -91,9 +91,10 @@ def run_segment(args: argparse.Namespace) -> int:
 def run_segment_stream(args: argparse.Namespace) -> int:
     """Segment every frame of a recording: ``<stem>_planes.jsonl`` (one line per frame:
     its planes without their point indices, and timings), a picture every N frames."""
-    from objcat.io.frames import frames_from_args, stream_frames
+    from objcat.io.frames import stream_frames
     from objcat.segment.region_growing import segment_planes
     from objcat.segment.render import render_segmentation
+    from objcat.sensors.recordings import frames_from_args
 
     frames = frames_from_args(args, args.file)
     params = PRESETS[args.preset]
