@@ -221,3 +221,47 @@ def test_simulate_format_bag_matches_the_pcd_frames(tmp_path, capsys):
         valid = cloud.valid
         assert np.array_equal(image.cloud.valid, valid)
         assert np.abs(image.cloud.points[valid] - cloud.points[valid]).max() < 1e-3
+
+
+def test_imu_orientation_gives_the_rotation_without_tf(tmp_path, mosd_frames):
+    from scipy.spatial.transform import Rotation
+
+    from objcat.io.bags import IMU
+
+    rotation = Rotation.from_euler("x", -110, degrees=True)  # looking down at the floor
+    x, y, z, w = rotation.as_quat()
+    with BagWriter(tmp_path / "imu.bag") as bag:
+        types = bag.typestore.types
+        imu = types[IMU](
+            header=types["std_msgs/msg/Header"](
+                seq=0, stamp=types["builtin_interfaces/msg/Time"](sec=1, nanosec=0),
+                frame_id="camera"),
+            orientation=types["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+            orientation_covariance=np.zeros(9), angular_velocity=types[
+                "geometry_msgs/msg/Vector3"](x=0, y=0, z=0),
+            angular_velocity_covariance=np.zeros(9), linear_acceleration=types[
+                "geometry_msgs/msg/Vector3"](x=0, y=0, z=9.81),
+            linear_acceleration_covariance=np.zeros(9))
+        bag.write("/imu", imu, IMU, T0)
+        bag.write_cloud("/points", mosd_frames[0], T0 + 10**7)
+    (frame,) = BagFrames(tmp_path / "imu.bag")
+    assert frame.pose_source == "imu"
+    assert np.allclose(frame.cloud.pose[:3, :3], rotation.as_matrix())
+    assert np.allclose(frame.cloud.pose[:3, 3], 0)
+
+
+def test_scene_streams_a_simulated_bag(tmp_path, capsys):
+    """objcat scene on a bag: one JSON line per frame with its timestamp, a picture every
+    N frames, the robot's camera height from the tf pose."""
+    assert main(["simulate", "home", "--scenes", "3", "--seed", "5", "--format", "bag",
+                 "--out", str(tmp_path / "sim.bag"), "--json"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "run"
+    code, stdout, _ = run(capsys, "scene", tmp_path / "sim.bag", "--topic",
+                          "/camera/depth/points", "--out", out, "--png-every", "2", "--json")
+    summary = json.loads(stdout)
+    assert code == 0 and summary["frames"] == 3 and summary["frames_per_second"] > 0
+    lines = [json.loads(line) for line in (out / "detections.jsonl").read_text().splitlines()]
+    assert [line["timestamp"] for line in lines] == [0.0, 0.1, 0.2]
+    assert all(line["supports"] >= 1 for line in lines)
+    assert sorted(p.name for p in out.glob("*.png")) == ["frame000000.png", "frame000002.png"]
