@@ -30,8 +30,8 @@ runtime.configure()  # numba's threads and layer, before a stage imports numba
 from objcat.io import read_cloud  # noqa: E402
 from objcat.scene.classify import RulesClassifier  # noqa: E402
 from objcat.scene.detect import PlaneSetDetector  # noqa: E402
-from objcat.scene.detect_commands import sidecar_pose  # noqa: E402
 from objcat.scene.plane_sets import up_in_sensor  # noqa: E402
+from objcat.scenes.record import camera_pose  # noqa: E402
 
 
 def main() -> None:
@@ -46,7 +46,7 @@ def main() -> None:
     frames = []
     for path in sorted(args.scans.glob("*.pcd"))[: args.frames]:
         cloud = read_cloud(path)
-        frames.append((cloud.flat(), detector.segment(cloud), up_in_sensor(sidecar_pose(path))))
+        frames.append((cloud.flat(), detector.segment(cloud), up_in_sensor(camera_pose(path))))
     for points, planes, up in frames:  # warm-up
         detector.detect_planes(points, planes, up)
     stages: dict[str, list[float]] = {}
