@@ -34,6 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cv.add_argument("--seed", type=int, default=0, help="seed of the fold shuffle")
     cv.add_argument("--group-by", choices=("none", "scene", "instance"), default="none",
                     help="keep the examples of one scene (or object instance) in one fold")
+    cv.add_argument("--multiclass", action="store_true",
+                    help="also build one ordered theory for all classes from each fold's "
+                         "one-vs-rest theories (objcat.ilp.multiclass) and compare the two "
+                         "on the same folds (stratified on the class)")
     cv.add_argument("--json", action="store_true", help="print JSON")
     add_execution_arguments(cv)
     cv.set_defaults(func=run_crossval)
@@ -89,6 +93,8 @@ def run_crossval(args: argparse.Namespace) -> int:
     problems = make_problems(dataset.facts, plane_sets(dataset),
                              [e.cls for e in dataset.examples.examples],
                              {**dict(settings_lines(preset(args.preset))), "noise": args.noise})
+    if args.multiclass:
+        return _run_multiclass(problems, args, dataset.groups(args.group_by))
     with executor_from_args(args) as executor:
         cv = crossvalidate(problems, classes, args.folds, args.seed,
                            dataset.groups(args.group_by), executor)
@@ -98,6 +104,21 @@ def run_crossval(args: argparse.Namespace) -> int:
         print_table(cv_rows(cv), ["class", "accuracy %", "precision %", "recall %", "rules",
                                   "compression"])
         print(f"{args.folds}-fold cross-validation in {cv.seconds:.1f} s")
+    return 0
+
+
+def _run_multiclass(problems, args: argparse.Namespace, groups) -> int:
+    from objcat.experiments.crossval import compare_multiclass
+
+    with executor_from_args(args) as executor:
+        result = compare_multiclass(problems, args.folds, args.seed, groups, executor)
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print_table(result.rows(), ["class", "one-vs-rest accuracy %",
+                                    "multi-class accuracy %", "one-vs-rest rules",
+                                    "multi-class rules"])
+        print(f"{args.folds}-fold cross-validation in {result.seconds:.1f} s")
     return 0
 
 

@@ -104,8 +104,6 @@ def learn_and_test(task: tuple[str, int, np.ndarray, np.ndarray], problems: Prob
 def splits(labels: Sequence[str], cls: str, folds: int, seed: int,
            groups: Sequence[str] | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
     """Stratified (and, with ``groups``, group-respecting) folds of the one-vs-rest split."""
-    from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold
-
     y = np.array([lab == cls for lab in labels])
     smallest = min(int(y.sum()), int((~y).sum()))
     if folds < 2:
@@ -113,6 +111,13 @@ def splits(labels: Sequence[str], cls: str, folds: int, seed: int,
     if smallest < folds:
         raise InputError("--folds", f"class {cls!r} has {smallest} examples on one side of "
                          f"one-vs-rest; need at least {folds} for {folds} folds")
+    return _kfold(y, folds, seed, groups)
+
+
+def _kfold(y: np.ndarray, folds: int, seed: int, groups: Sequence[str] | None
+           ) -> list[tuple[np.ndarray, np.ndarray]]:
+    from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold
+
     x = np.zeros((len(y), 1))
     if groups is None:
         kfold = StratifiedKFold(folds, shuffle=True, random_state=seed)
@@ -219,3 +224,96 @@ def learn_theories(problems: Problems, classes: Sequence[str],
     with running(executor) as ex:
         results = ex.map(learn_and_test, tasks, ex.share(problems), desc="theories")
     return {r.cls: r.theory for r in results}
+
+
+def class_splits(labels: Sequence[str], folds: int, seed: int,
+                 groups: Sequence[str] | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Folds stratified on the class itself (all classes at once), for ``--multiclass``:
+    every class theory of a fold is learned on the same examples."""
+    y = np.array([str(v) for v in labels])
+    if folds < 2:
+        raise InputError("--folds", f"must be >= 2, got {folds}")
+    _, counts = np.unique(y, return_counts=True)
+    if counts.min() < folds:
+        raise InputError("--folds", f"the smallest class has {counts.min()} examples; need "
+                         f"at least {folds} for {folds} folds")
+    return _kfold(y, folds, seed, groups)
+
+
+@dataclass
+class MultiClassComparison:
+    """One-vs-rest against the one ordered theory on the same folds (``--multiclass``).
+
+    Per class: binary accuracy over all held-out examples (one-vs-rest: the class's own
+    theory; multi-class: "the list says this class"), and general rules per fold.
+    ``correct``: the share of held-out examples given their class, one-vs-rest combined
+    by the most precise covering rule (no rule covers: wrong) and by the decision list."""
+
+    classes: list[str]
+    ovr: dict[str, Counts]
+    multi: dict[str, Counts]
+    ovr_rules: dict[str, float]
+    multi_rules: dict[str, float]
+    ovr_correct: float
+    multi_correct: float
+    seconds: float = 0.0
+
+    def rows(self) -> list[list]:
+        out = [[c, _round(self.ovr[c].accuracy * 100), _round(self.multi[c].accuracy * 100),
+                _round(self.ovr_rules[c]), _round(self.multi_rules[c])] for c in self.classes]
+        out.append(["examples given their class", _round(self.ovr_correct * 100),
+                    _round(self.multi_correct * 100),
+                    _round(sum(self.ovr_rules.values())),
+                    _round(sum(self.multi_rules.values()))])
+        return out
+
+    def to_dict(self) -> dict:
+        return {"classes": {c: {"one_vs_rest_accuracy": r[1], "multiclass_accuracy": r[2],
+                                "one_vs_rest_rules": r[3], "multiclass_rules": r[4]}
+                            for c, r in zip(self.classes, self.rows(), strict=False)},
+                "correct": {"one_vs_rest": _round(self.ovr_correct * 100),
+                            "multiclass": _round(self.multi_correct * 100)},
+                "seconds": round(self.seconds, 3)}
+
+
+def compare_multiclass(problems: Problems, folds: int = 10, seed: int = 0,
+                       groups: Sequence[str] | None = None, executor: Executor | None = None
+                       ) -> MultiClassComparison:
+    """k-fold cross-validation of one-vs-rest and of the decision list built from the
+    same fold's one-vs-rest theories (``objcat.ilp.multiclass.order_rules``)."""
+    from objcat.ilp.multiclass import most_precise, order_rules
+
+    start = time.perf_counter()
+    classes = sorted(set(problems.labels))
+    parts = class_splits(problems.labels, folds, seed, groups)
+    tasks = [(cls, k, train, test) for k, (train, test) in enumerate(parts) for cls in classes]
+    with running(executor) as ex:
+        results = ex.map(learn_and_test, tasks, ex.share(problems), desc="folds")
+    kb = problems.knowledge_base()
+    labels = np.array(problems.labels, dtype=object)
+    ovr = {c: Counts() for c in classes}
+    multi = {c: Counts() for c in classes}
+    ovr_rules = {c: 0.0 for c in classes}
+    multi_rules = {c: 0.0 for c in classes}
+    right = [0, 0]
+    for k, (train, test) in enumerate(parts):
+        theories = {r.cls: r.theory for r in results if r.fold == k}
+        for r in results:
+            if r.fold == k:
+                ovr[r.cls] = ovr[r.cls] + r.counts
+                ovr_rules[r.cls] += len(r.theory.general_rules) / len(parts)
+        dlist = order_rules(theories, kb, [problems.sets[i] for i in train], labels[train])
+        for c, n in dlist.rules_per_class().items():
+            multi_rules[c] += n / len(parts)
+        held = [problems.sets[i] for i in test]
+        said = dlist.predict(kb, held)
+        combined = most_precise(theories, kb, held)
+        truth = labels[test]
+        right[0] += int(np.sum(combined == truth))
+        right[1] += int(np.sum(said == truth))
+        for c in classes:
+            multi[c] = multi[c] + Counts.of(truth == c, said == c)
+    total = len(labels)
+    return MultiClassComparison(classes, ovr, multi, ovr_rules, multi_rules,
+                                right[0] / total, right[1] / total,
+                                time.perf_counter() - start)

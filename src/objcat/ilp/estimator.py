@@ -17,9 +17,10 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.learner import induce
+from objcat.ilp.multiclass import example_atom as _atom
+from objcat.ilp.multiclass import most_precise
 from objcat.ilp.problem import Mode, Problem, add_clause_term, parse_mode
 from objcat.ilp.settings import SEARCH_PARAMS, Settings
-from objcat.ilp.terms import Struct
 from objcat.ilp.theory import Theory
 
 
@@ -122,22 +123,10 @@ class OneVsRestRules(ClassifierMixin, BaseEstimator):
         return self
 
     def predict(self, X: Sequence) -> np.ndarray:
-        best = np.full(len(X), -1.0)
-        out = np.full(len(X), None, dtype=object)
-        for cls, theory in self.theories_.items():
-            rules = theory.decision(self.kb_, [_atom(cls, x) for x in X])
-            quality = np.array([-1.0] + [((r.pos or 0) + 1) / ((r.pos or 0) + (r.neg or 0) + 2)
-                                         for r in theory.rules])[rules]
-            better = (rules > 0) & (quality > best)
-            best[better] = quality[better]
-            out[better] = cls
-        return out
+        return most_precise(self.theories_, self.kb_, list(X))
 
 
 def _search_params(estimator) -> dict:
     """The ALEPH settings an estimator holds (scikit-learn wants them as named parameters)."""
     return {name: getattr(estimator, name) for name in SEARCH_PARAMS}
 
-
-def _atom(name: str, x) -> Struct:
-    return Struct(str(name), tuple(x) if isinstance(x, tuple | list) else (x,))
