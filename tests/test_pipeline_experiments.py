@@ -113,6 +113,29 @@ def test_crossval_command_json(arena, capsys):
     assert set(out["mean"]) == {"accuracy", "precision", "recall"}
 
 
+def test_multiclass_crossval_and_learn_commands(arena, tmp_path, capsys):
+    assert main(["crossval", str(arena.folder), "--classes", "ramp", "wall", "box",
+                 "--folds", "2", "--group-by", "scene", "--multiclass", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["classes"]) == {"box", "ramp", "wall"}
+    correct = out["correct"]
+    # the decision list gives every example a class; one-vs-rest leaves some uncovered
+    assert correct["one_vs_rest"] <= correct["one_vs_rest_default"]
+    for stats in out["classes"].values():
+        assert 0 <= stats["multiclass_accuracy"] <= 100
+        assert stats["multiclass_rules"] <= stats["one_vs_rest_rules"]
+    rules = tmp_path / "all.pl"
+    assert main(["learn", str(arena.folder), "--multiclass", "--out", str(rules),
+                 "--json"]) == 0
+    learned = json.loads(capsys.readouterr().out)
+    assert learned["default"] in set(learned["rules_per_class"])
+    text = rules.read_text()
+    assert all(r["clause"] in text for r in learned["rules"])
+    assert text.rstrip().endswith(f"class_of(A,{learned['default']}).")
+    assert main(["learn", str(arena.folder), "--multiclass", "--class", "box",
+                 "--out", str(rules)]) == 2
+
+
 def test_crossval_command_bad_input(tmp_path, arena, capsys):
     assert main(["crossval", str(tmp_path)]) == 2
     assert "examples.json" in capsys.readouterr().err

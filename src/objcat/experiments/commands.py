@@ -118,6 +118,8 @@ def _run_multiclass(problems, args: argparse.Namespace, groups) -> int:
         print_table(result.rows(), ["class", "one-vs-rest accuracy %",
                                     "multi-class accuracy %", "one-vs-rest rules",
                                     "multi-class rules"])
+        print(f"one-vs-rest with the default class for examples no rule covers: "
+              f"{result.to_dict()['correct']['one_vs_rest_default']} % given their class")
         print(f"{args.folds}-fold cross-validation in {result.seconds:.1f} s")
     return 0
 

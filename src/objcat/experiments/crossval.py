@@ -256,6 +256,8 @@ class MultiClassComparison:
     multi_rules: dict[str, float]
     ovr_correct: float
     multi_correct: float
+    ovr_default_correct: float = float("nan")
+    """One-vs-rest combined, examples no rule covers given the decision list's default."""
     seconds: float = 0.0
 
     def rows(self) -> list[list]:
@@ -272,6 +274,7 @@ class MultiClassComparison:
                                 "one_vs_rest_rules": r[3], "multiclass_rules": r[4]}
                             for c, r in zip(self.classes, self.rows(), strict=False)},
                 "correct": {"one_vs_rest": _round(self.ovr_correct * 100),
+                            "one_vs_rest_default": _round(self.ovr_default_correct * 100),
                             "multiclass": _round(self.multi_correct * 100)},
                 "seconds": round(self.seconds, 3)}
 
@@ -295,7 +298,7 @@ def compare_multiclass(problems: Problems, folds: int = 10, seed: int = 0,
     multi = {c: Counts() for c in classes}
     ovr_rules = {c: 0.0 for c in classes}
     multi_rules = {c: 0.0 for c in classes}
-    right = [0, 0]
+    right = [0, 0, 0]
     for k, (train, test) in enumerate(parts):
         theories = {r.cls: r.theory for r in results if r.fold == k}
         for r in results:
@@ -311,9 +314,11 @@ def compare_multiclass(problems: Problems, folds: int = 10, seed: int = 0,
         truth = labels[test]
         right[0] += int(np.sum(combined == truth))
         right[1] += int(np.sum(said == truth))
+        right[2] += int(np.sum(np.where(combined == None, dlist.default, combined)  # noqa: E711
+                               == truth))
         for c in classes:
             multi[c] = multi[c] + Counts.of(truth == c, said == c)
     total = len(labels)
     return MultiClassComparison(classes, ovr, multi, ovr_rules, multi_rules,
-                                right[0] / total, right[1] / total,
+                                right[0] / total, right[1] / total, right[2] / total,
                                 time.perf_counter() - start)

@@ -63,6 +63,10 @@ def register(subparsers) -> None:
                        "chain, tailrec, precon, postcon, curry)")
     learn.add_argument("--uncovered", type=int, default=0, metavar="N", help="--method mil: "
                        "up to N positives that no proof reaches may stay unproved")
+    learn.add_argument("--multiclass", action="store_true", help="dataset folders: one "
+                       "ordered theory class_of(Set, Class) for all classes (every class "
+                       "learned one-vs-rest, rules ordered by Laplace precision on what "
+                       "earlier rules leave, then a default class; no --class)")
     learn.add_argument("--out", required=True, metavar="RULES.pl", help="rules file to write")
     learn.add_argument("--json", action="store_true", help="print JSON")
     learn.set_defaults(func=run_learn)
@@ -119,6 +123,8 @@ def run_learn(args: argparse.Namespace) -> int:
     from objcat.ilp.theory import Theory, read_theory
 
     settings = {**chosen_settings(args), "depth": args.depth, "searchtime": args.searchtime}
+    if args.multiclass:
+        return _run_multiclass(args, settings)
     if Path(args.data).is_dir():
         if args.cls is None:
             raise InputError(args.data, "a dataset folder needs --class")
@@ -158,6 +164,44 @@ def run_learn(args: argparse.Namespace) -> int:
         good = Theory(theory.target, theory.good)
         good.write(problem.settings.goodfile)
     _print_theory(problem, theory, seconds, args)
+    return 0
+
+
+def _run_multiclass(args: argparse.Namespace, settings: dict) -> int:
+    from objcat.ilp.learner import induce
+    from objcat.ilp.multiclass import order_rules
+    from objcat.relational.aleph import dataset_problem, split_one_vs_rest
+    from objcat.relational.dataset import load_dataset
+
+    if not Path(args.data).is_dir():
+        raise InputError(args.data, "--multiclass needs an objcat dataset folder")
+    if args.cls is not None or args.method != "aleph" or args.background or args.concept:
+        raise InputError("--multiclass", "learns every class with --method aleph; no "
+                         "--class, --background or --concept")
+    dataset, _ = load_dataset(args.data)
+    if len(dataset.classes) < 2:
+        raise InputError(args.data, "--multiclass needs examples of at least two classes")
+    start = time.perf_counter()
+    theories, problem = {}, None
+    for cls in dataset.classes:
+        problem = dataset_problem(args.data, cls, subsets=args.subsets, **settings)
+        theories[cls] = induce(problem)
+    sets = [ex.args[0] for ex in problem.positives + problem.negatives]
+    labels = [e.cls for part in split_one_vs_rest(dataset, problem.target[0]) for e in part]
+    dlist = order_rules(theories, problem.background, sets, labels)
+    seconds = time.perf_counter() - start
+    dlist.write(args.out)
+    if args.json:
+        print_json({"rules": [{"clause": r, "class": e.cls, "pos": e.pos, "neg": e.neg}
+                              for e, r in zip(dlist.entries, dlist.clauses(), strict=True)],
+                    "default": dlist.default, "rules_per_class": dlist.rules_per_class(),
+                    "seconds": round(seconds, 3),
+                    "nodes": sum(t.nodes for t in theories.values())})
+    else:
+        print_table([[c, n] for c, n in dlist.rules_per_class().items()],
+                    ["class", "general rules"])
+        print(f"{len(dlist.entries)} rules and the default class {dlist.default} "
+              f"in {seconds:.1f} s: {args.out}")
     return 0
 
 

@@ -75,14 +75,18 @@ class DecisionList:
             todo[idx[fired]] = False
         return out
 
+    def clauses(self) -> list[str]:
+        """The entries as ``class_of(A, C) :- Body.`` clauses, in order."""
+        return [format_clause(Struct(PREDICATE, (*_head_args(e.rule.head), e.cls)), e.rule.body)
+                for e in self.entries]
+
     def to_prolog(self) -> str:
         lines = [f"% objcat multi-class theory {PREDICATE}/2: the first clause that fires "
                  "decides (once/1)"]
-        for k, e in enumerate(self.entries, 1):
-            head = Struct(PREDICATE, (*_head_args(e.rule.head), e.cls))
+        for k, (e, clause) in enumerate(zip(self.entries, self.clauses(), strict=True), 1):
             lines.append(f"% [Rule {k}] [Pos cover = {e.pos} Neg cover = {e.neg}] "
                          f"[Class {e.cls}]")
-            lines.append(format_clause(head, e.rule.body))
+            lines.append(clause)
         lines.append(f"% [Rule {len(self.entries) + 1}] default [Class {self.default}]")
         lines.append(format_clause(Struct(PREDICATE, (Var("_"), self.default))))
         helpers = [r for t in self.theories.values() for r in t.rules
