@@ -34,6 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cv.add_argument("--seed", type=int, default=0, help="seed of the fold shuffle")
     cv.add_argument("--group-by", choices=("none", "scene", "instance"), default="none",
                     help="keep the examples of one scene (or object instance) in one fold")
+    cv.add_argument("--intervals", action="store_true",
+                    help="a rule's bin constants may widen to intervals of consecutive "
+                         "bins (p(B,R), in_bins(R,Lo,Hi))")
     cv.add_argument("--multiclass", action="store_true",
                     help="also build one ordered theory for all classes from each fold's "
                          "one-vs-rest theories (objcat.ilp.multiclass) and compare the two "
@@ -92,7 +95,8 @@ def run_crossval(args: argparse.Namespace) -> int:
         raise InputError(args.dataset, "one-vs-rest needs examples of at least two classes")
     problems = make_problems(dataset.facts, plane_sets(dataset),
                              [e.cls for e in dataset.examples.examples],
-                             {**dict(settings_lines(preset(args.preset))), "noise": args.noise})
+                             {**dict(settings_lines(preset(args.preset))), "noise": args.noise,
+                              **({"intervals": True} if args.intervals else {})})
     if args.multiclass:
         return _run_multiclass(problems, args, dataset.groups(args.group_by))
     with executor_from_args(args) as executor:

@@ -103,7 +103,7 @@ def make_problems(facts: FactBase, sets: Sequence, labels: Sequence[str],
         kb.add_rule(*part_rule(theory.target[0]))
     merged = {**LEARN_SETTINGS, **(settings or {})}
     for name in merged:
-        if name not in SEARCH_PARAMS:
+        if name not in SEARCH_PARAMS and name != "intervals":
             raise InputError("settings", f"unknown learner setting {name!r}")
     return Problems(pickle.dumps(kb, protocol=pickle.HIGHEST_PROTOCOL), tuple(sets),
                     tuple(labels), tuple(sorted(merged.items())), tuple(drop),

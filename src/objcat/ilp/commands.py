@@ -63,6 +63,9 @@ def register(subparsers) -> None:
                        "chain, tailrec, precon, postcon, curry)")
     learn.add_argument("--uncovered", type=int, default=0, metavar="N", help="--method mil: "
                        "up to N positives that no proof reaches may stay unproved")
+    learn.add_argument("--intervals", action="store_true", help="a learned clause's bin "
+                       "constants may widen to intervals of consecutive bins, "
+                       "p(B,R), in_bins(R,Lo,Hi), while its score goes up (not ALEPH's)")
     learn.add_argument("--multiclass", action="store_true", help="dataset folders: one "
                        "ordered theory class_of(Set, Class) for all classes (every class "
                        "learned one-vs-rest, rules ordered by Laplace precision on what "
@@ -122,7 +125,8 @@ def run_learn(args: argparse.Namespace) -> int:
     from objcat.ilp.problem import Problem
     from objcat.ilp.theory import Theory, read_theory
 
-    settings = {**chosen_settings(args), "depth": args.depth, "searchtime": args.searchtime}
+    settings = {**chosen_settings(args), "depth": args.depth, "searchtime": args.searchtime,
+                "intervals": True if args.intervals else None}
     if args.multiclass:
         return _run_multiclass(args, settings)
     if Path(args.data).is_dir():

@@ -15,6 +15,7 @@ search strategy differs.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from itertools import combinations
@@ -25,9 +26,25 @@ from objcat.errors import InputError
 from objcat.ilp.terms import NIL, PString, Struct, Var, indicator, is_ground, list_items, make_list
 
 BUILTINS = {("member", 2), ("n_of_parts", 2), ("subset", 2), ("intersect", 2)}
-TESTS = {("=", 2), ("\\=", 2), ("==", 2), ("\\==", 2), ("<", 2), (">", 2), ("=<", 2),
+INTERVAL = ("in_bins", 3)
+TESTS = {INTERVAL, ("=", 2), ("\\=", 2), ("==", 2), ("\\==", 2), ("<", 2), (">", 2), ("=<", 2),
          (">=", 2), ("=:=", 2), ("=\\=", 2)}
 MAX_SUBSET_SIZE = 20
+"""INTERVAL, ``in_bins(R, Lo, Hi)``: the bin atom R ('2.5+-0.25') has its centre between Lo's and
+Hi's (inclusive); a rule's interval of consecutive bins (``--intervals``). Prolog:
+:data:`IN_BINS_PL`."""
+IN_BINS_PL = r"""
+in_bins(R, Lo, Hi) :- bin_centre(R, C), bin_centre(Lo, L), bin_centre(Hi, H), L =< C, C =< H.
+bin_centre(B, C) :- atom(B), sub_atom(B, P, 2, _, '+-'), !, sub_atom(B, 0, P, _, S),
+    atom_number(S, C).
+"""
+_BIN = re.compile(r"^(-?\d+(?:\.\d+)?)\+-(\d+(?:\.\d+)?)$")
+
+
+def bin_centre(term) -> float | None:
+    """The centre of a bin atom ``'C+-W'`` (None for anything else)."""
+    match = _BIN.match(term) if isinstance(term, str) else None
+    return float(match.group(1)) if match else None
 
 
 class Symbols:
@@ -551,6 +568,8 @@ class KnowledgeBase:
         return lk, self._indexes[(key, inpos)][1]
 
     def _test(self, table: Table, name: str, args) -> Table:
+        if name == INTERVAL[0]:
+            return self._in_bins(table, args)
         values = []
         for arg in args:
             if isinstance(arg, Var):
@@ -578,6 +597,20 @@ class KnowledgeBase:
         ops = {"<": np.less, ">": np.greater, "=<": np.less_equal, ">=": np.greater_equal,
                "=:=": np.equal, "=\\=": np.not_equal}
         return table.take(np.flatnonzero(ops[name](x, y)))
+
+    def _in_bins(self, table: Table, args) -> Table:
+        value, lo, hi = args
+        col = table.cols.get(value) if isinstance(value, Var) else \
+            np.full(len(table), self.symbols.intern(value), dtype=np.int64)
+        if col is None or any(isinstance(a, Var) for a in (lo, hi)):
+            raise InputError(None, "in_bins/3 needs its three arguments bound")
+        low, high = bin_centre(lo), bin_centre(hi)
+        if low is None or high is None:
+            raise InputError(None, f"in_bins/3 bounds must be bins, got {lo!r}, {hi!r}")
+        centres = {sid: bin_centre(self.symbols.term(int(sid))) for sid in np.unique(col)}
+        keep = np.array([c is not None and low <= c <= high
+                         for c in (centres[int(v)] for v in col)], dtype=bool)
+        return table.take(np.flatnonzero(keep))
 
     # ---- whole clauses
     def head_table(self, head, examples: np.ndarray) -> Table:

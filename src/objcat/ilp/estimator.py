@@ -42,10 +42,11 @@ class RuleClassifier(ClassifierMixin, BaseEstimator):
     def __init__(self, background=None, modes=(), determinations=(), i=_ALEPH.i,
                  clauselength=_ALEPH.clauselength, noise=_ALEPH.noise, minpos=_ALEPH.minpos,
                  minacc=_ALEPH.minacc, nodes=_ALEPH.nodes, evalfn=_ALEPH.evalfn,
-                 search=_ALEPH.search):
+                 search=_ALEPH.search, intervals=_ALEPH.intervals):
         self.background = background
         self.modes = modes
         self.determinations = determinations
+        self.intervals = intervals
         self.i = i
         self.clauselength = clauselength
         self.noise = noise
@@ -56,7 +57,8 @@ class RuleClassifier(ClassifierMixin, BaseEstimator):
         self.search = search
 
     def settings(self) -> Settings:
-        return Settings().with_("RuleClassifier", **_search_params(self))
+        return Settings().with_("RuleClassifier", **_search_params(self),
+                                intervals=self.intervals)
 
     def fit(self, X: Sequence, y: Sequence, on_event=None) -> RuleClassifier:
         y = np.asarray(y, dtype=bool)
@@ -97,9 +99,10 @@ class OneVsRestRules(ClassifierMixin, BaseEstimator):
     def __init__(self, background=None, modes=(), i=_ALEPH.i,
                  clauselength=_ALEPH.clauselength, noise=_ALEPH.noise, minpos=_ALEPH.minpos,
                  minacc=_ALEPH.minacc, nodes=_ALEPH.nodes, evalfn=_ALEPH.evalfn,
-                 search=_ALEPH.search):
+                 search=_ALEPH.search, intervals=_ALEPH.intervals):
         self.background = background
         self.modes = modes
+        self.intervals = intervals
         self.i = i
         self.clauselength = clauselength
         self.noise = noise
@@ -117,7 +120,8 @@ class OneVsRestRules(ClassifierMixin, BaseEstimator):
         params = _search_params(self)
         for cls in self.classes_:
             atoms = [_atom(cls, x) for x in X]
-            model = RuleClassifier(self.kb_, _with_head(self.modes, cls), (), **params)
+            model = RuleClassifier(self.kb_, _with_head(self.modes, cls), (), **params,
+                                   intervals=self.intervals)
             model.fit(atoms, [lab == cls for lab in labels], on_event)
             self.theories_[cls] = model.theory_
         return self

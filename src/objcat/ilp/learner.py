@@ -25,12 +25,12 @@ from __future__ import annotations
 
 import heapq
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from objcat.ilp.engine import KnowledgeBase, Table
+from objcat.ilp.engine import INTERVAL, KnowledgeBase, Table, bin_centre
 from objcat.ilp.probes import (
     Rows,
 )
@@ -38,7 +38,7 @@ from objcat.ilp.problem import Mode, Problem
 from objcat.ilp.scoring import EVALFNS, _decide, acceptable, score
 from objcat.ilp.settings import Settings
 from objcat.ilp.tables import TableCache
-from objcat.ilp.terms import Struct, Var
+from objcat.ilp.terms import Struct, Var, indicator
 from objcat.ilp.theory import Rule, Theory
 from objcat.runtime import gc_paused
 
@@ -305,6 +305,8 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
         else:
             head = bottom.head
             body = tuple(bottom.literals[k].literal for k in found.body)
+        if settings.intervals and body:
+            body = widen_bins(kb, head, body, everything[active], is_pos[active], settings)
         rule = Rule.make(head, body)
         covered = kb.covers(rule.head, rule.body, everything)
         rule = rule.with_cover(int(covered[:len(pos)].sum()), int(covered[len(pos):].sum()))
@@ -315,3 +317,65 @@ def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = No
         if on_event is not None:
             on_event(InduceEvent(len(rules), int(remaining.sum()), len(pos), total_nodes, rule))
     return Theory(problem.target, tuple(rules), nodes=total_nodes, good=tuple(good))
+
+
+def _bin_slots(body: Sequence) -> list[tuple[int, int]]:
+    """(literal, argument) positions of the body's bin constants ('2+-0.25')."""
+    return [(k, j) for k, lit in enumerate(body) if isinstance(lit, Struct)
+            for j, a in enumerate(lit.args) if bin_centre(a) is not None]
+
+
+def _bins_of(kb: KnowledgeBase, lit: Struct, j: int) -> list[str]:
+    """The bins the background has at argument ``j`` of ``lit``'s predicate, by centre."""
+    rows = kb.facts(indicator(lit))
+    width = lit.args[j].split("+-")[1]
+    seen = {kb.symbols.term(int(v)) for v in np.unique(rows[:, j])} if len(rows) else set()
+    same = [b for b in seen if bin_centre(b) is not None and b.split("+-")[1] == width]
+    return sorted(same, key=bin_centre)
+
+
+def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
+               is_pos: np.ndarray, settings: Settings) -> tuple:
+    """``--intervals``: widen the clause's bin constants, one bin at a time, to intervals
+    of consecutive bins while its score (the search's evalfn) on ``examples`` goes up and
+    it stays acceptable; a widened ``p(B, '2+-0.25')`` is written
+    ``p(B, R), in_bins(R, '2+-0.25', '3+-0.25')``."""
+    spans = {slot: _bins_of(kb, body[slot[0]], slot[1]) for slot in _bin_slots(body)}
+    bounds = {slot: (b.index(body[slot[0]].args[slot[1]]),) * 2
+              for slot, b in spans.items() if body[slot[0]].args[slot[1]] in b}
+
+    def written(bnds) -> tuple:
+        out = []
+        for k, lit in enumerate(body):
+            mine = [(j, b) for (kk, j), b in bnds.items() if kk == k and b[0] != b[1]]
+            if not mine:
+                out.append(lit)
+                continue
+            args, tests = list(lit.args), []
+            for j, (lo, hi) in mine:
+                var = Var(f"_Bin{k}_{j}")
+                args[j] = var
+                tests.append(Struct(INTERVAL[0], (var, spans[(k, j)][lo], spans[(k, j)][hi])))
+            out += [Struct(lit.functor, tuple(args)), *tests]
+        return tuple(out)
+
+    def value(bnds) -> float | None:
+        clause = written(bnds)
+        covered = kb.covers(head, clause, examples)
+        p, n = int(np.sum(covered & is_pos)), int(np.sum(covered & ~is_pos))
+        return score(settings.evalfn, p, n, 1 + len(body)) if acceptable(settings, p, n) \
+            else None
+
+    best = value(bounds)
+    while best is not None:
+        step = None
+        for slot, (lo, hi) in bounds.items():
+            for new in ((lo - 1, hi), (lo, hi + 1)):
+                if 0 <= new[0] and new[1] < len(spans[slot]):
+                    tried = value({**bounds, slot: new})
+                    if tried is not None and tried > best and (step is None or tried > step[0]):
+                        step = (tried, slot, new)
+        if step is None:
+            break
+        best, bounds = step[0], {**bounds, step[1]: step[2]}
+    return written(bounds)

@@ -37,6 +37,9 @@ class Settings:
     samplesize: int = 0
     good: bool = False
     goodfile: str = ""
+    intervals: bool = False
+    """objcat's own (not ALEPH's): a learned clause's bin constants may widen to an
+    interval of consecutive bins, ``p(B, R), in_bins(R, Lo, Hi)`` (``--intervals``)."""
 
     def with_(self, source: str = "settings", **changes) -> Settings:
         known = {f.name: f.type for f in fields(self)}
@@ -59,7 +62,7 @@ class Settings:
 SEARCH_PARAMS = ("i", "clauselength", "noise", "minpos", "minacc", "nodes", "evalfn",
                  "search")
 
-BOOLEAN_SETTINGS = ("explore", "caching", "good")
+BOOLEAN_SETTINGS = ("explore", "caching", "good", "intervals")
 
 #: Every setting of ALEPH's manual (its ``set_def/6`` table, Aleph 5).
 ALEPH_SETTINGS = frozenset("""
