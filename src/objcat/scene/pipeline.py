@@ -52,7 +52,8 @@ class CandidateClassifier(Protocol):
 @dataclass(frozen=True)
 class Detection:
     """A classified candidate: ``label`` is the best class (``unknown`` without
-    classifiers or when every score is 0), ``score`` its combined score."""
+    classifiers, when every score is 0 or the best is below the pipeline's
+    ``min_score``), ``score`` the best class's combined score."""
 
     candidate: Candidate
     label: str
@@ -126,16 +127,20 @@ class ScenePipeline:
     classifiers: zero or more :class:`CandidateClassifier`.
     weights:     per classifier name, its weight in the combined score (default 1 each).
     class_map:   class -> the class it counts as in the combined score (None: as named).
+    min_score:   a candidate whose best combined score is below this is ``unknown``
+                 (scores are calibrated probabilities, see objcat.shape.calibration).
     """
 
     def __init__(self, extractor: CandidateExtractor | None = None,
                  classifiers: Sequence[CandidateClassifier] = (),
                  weights: dict[str, float] | None = None,
-                 class_map: Mapping[str, str] | None = None):
+                 class_map: Mapping[str, str] | None = None,
+                 min_score: float = 0.0):
         self.extractor = extractor
         self.classifiers = classifiers
         self.weights = weights
         self.class_map = class_map
+        self.min_score = min_score
 
     def run(self, cloud: Cloud, robot: RobotGeometry | None = None,
             scene: int | str = 0) -> SceneResult:
@@ -151,6 +156,8 @@ class ScenePipeline:
             for cand in found.candidates:
                 verdicts = [(c.name, c.classify(cloud, cand)) for c in self.classifiers]
                 label, score, scores = combine(verdicts, self.weights, self.class_map)
+                if score < self.min_score:
+                    label = UNKNOWN
                 detections.append(Detection(cand, label, score, scores,
                                             {name: v.explanation for name, v in verdicts}))
         timings["classify"] = (time.perf_counter() - clock) * 1000.0

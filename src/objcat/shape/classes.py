@@ -9,6 +9,7 @@ edited; any JSON file of the same shape can replace it.
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -25,6 +26,8 @@ class SizeRange:
     size_min: tuple[float, float, float]
     size_max: tuple[float, float, float]
     group: str = ""
+    up: str | None = None
+    """up axis of this class's mesh files (None: the folder layout's)"""
 
     def __post_init__(self) -> None:
         lo, hi = np.asarray(self.size_min, float), np.asarray(self.size_max, float)
@@ -112,8 +115,16 @@ class ClassTable:
         return sorted(n for n, s in self.classes.items() if group is None or s.group == group)
 
 
+CLASS_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+UP_AXES = ("x", "y", "z")
+
+
 def load_class_table(path: str | Path | None = None) -> ClassTable:
-    """The shipped table, or the JSON file at ``path`` (same layout)."""
+    """The shipped table, or the JSON file at ``path`` (same layout): ``{"classes":
+    {name: {"size_min": [w, d, h], "size_max": [w, d, h], "group": str, "up": "x"|"y"|"z"},
+    ...}}``. Names are lower-case Prolog atoms (``[a-z][a-z0-9_]*``: they become rule
+    heads and file names); ``up`` (optional) is the up axis of that class's mesh files.
+    Any mistake is one :class:`InputError` naming the file, the class and the problem."""
     try:
         if path is None:
             text = resources.files("objcat").joinpath("data", "classes.json").read_text()
@@ -122,13 +133,59 @@ def load_class_table(path: str | Path | None = None) -> ClassTable:
             text, source = Path(path).read_text(), str(path)
     except FileNotFoundError:
         raise InputError(path, "no such class table") from None
+    except (IsADirectoryError, UnicodeDecodeError) as exc:
+        raise InputError(path, f"not a class table ({exc})") from None
     try:
-        data = json.loads(text)["classes"]
-        table = {name: SizeRange(tuple(entry["size_min"]), tuple(entry["size_max"]),
-                                 entry.get("group", ""))
-                 for name, entry in data.items()}
-    except (json.JSONDecodeError, KeyError, TypeError, AttributeError) as exc:
-        raise InputError(source, f"not a class table ({type(exc).__name__}: {exc})") from None
-    except InputError as exc:
-        raise InputError(source, exc.problem) from None
-    return ClassTable(table)
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(source, f"not JSON (line {exc.lineno}: {exc.msg})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("classes"), dict):
+        raise InputError(source, 'needs a top-level object {"classes": {name: {...}}}')
+    if not data["classes"]:
+        raise InputError(source, "defines no classes")
+    return ClassTable({name: _entry(source, name, entry)
+                       for name, entry in data["classes"].items()})
+
+
+def _entry(source: str, name: str, entry) -> SizeRange:
+    """One validated class entry."""
+    where = f"class {name!r}"
+    if not CLASS_NAME.match(name):
+        raise InputError(source, f"{where}: a class name is lower-case letters, digits and "
+                         "_ starting with a letter (it becomes a Prolog atom)")
+    if not isinstance(entry, dict):
+        raise InputError(source, f"{where}: needs an object with size_min and size_max")
+    unknown = sorted(set(entry) - {"size_min", "size_max", "group", "up", "_doc"})
+    if unknown:
+        raise InputError(source, f"{where}: unknown key(s) {', '.join(unknown)} (known: "
+                         "size_min, size_max, group, up)")
+    sizes = []
+    for key in ("size_min", "size_max"):
+        value = entry.get(key)
+        if value is None:
+            raise InputError(source, f"{where}: {key} missing ([width, depth, height] m)")
+        if (not isinstance(value, list) or len(value) != 3
+                or not all(isinstance(v, int | float) and not isinstance(v, bool)
+                           and np.isfinite(v) for v in value)):
+            raise InputError(source, f"{where}: {key} must be 3 numbers [width, depth, "
+                             f"height] in metres, got {value!r}")
+        sizes.append(tuple(float(v) for v in value))
+    lo, hi = sizes
+    if min(lo) < 0:
+        raise InputError(source, f"{where}: size_min {list(lo)} has a negative size")
+    bad = [axis for axis, a, b in zip(("width", "depth", "height"), lo, hi, strict=True)
+           if a > b]
+    if bad:
+        raise InputError(source, f"{where}: size_min exceeds size_max in {', '.join(bad)}")
+    if max(hi) <= 0:
+        raise InputError(source, f"{where}: size_max {list(hi)} is all zero")
+    if max(hi) > 20:
+        raise InputError(source, f"{where}: size_max {list(hi)} exceeds 20 m: sizes are "
+                         "metres")
+    up = entry.get("up")
+    if up is not None and up not in UP_AXES:
+        raise InputError(source, f"{where}: up must be one of x, y, z, got {up!r}")
+    group = entry.get("group", "")
+    if not isinstance(group, str):
+        raise InputError(source, f"{where}: group must be a string")
+    return SizeRange(lo, hi, group, up)

@@ -15,7 +15,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     from objcat.parallel import add_execution_arguments
     from objcat.shape.descriptors import DESCRIPTORS
 
-    models = subparsers.add_parser("models", help="model databases: build, list, query")
+    models = subparsers.add_parser("models",
+                                   help="model databases: build, calibrate, list, query")
     sub = models.add_subparsers(dest="models_command", metavar="ACTION", required=True)
 
     build = sub.add_parser("build", help="render models of classes into a descriptor database")
@@ -33,11 +34,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="procedural models per class (default 10)")
     build.add_argument("--class-table", type=Path, default=None, metavar="JSON",
                        help="class size table (default: objcat/data/classes.json)")
+    build.add_argument("--ranges", type=float, nargs="+", default=(), metavar="M",
+                       help="also render every viewpoint from these robot distances (m) at "
+                            "the sensor's own resolution, as real candidates look")
     build.add_argument("--up", choices=("x", "y", "z"), default=None,
                        help="up axis of the folder's models (default: the layout's)")
+    build.add_argument("--no-calibrate", action="store_true",
+                       help="do not fit the score calibration at the end (objcat models "
+                            "calibrate does it later)")
     build.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_execution_arguments(build)
     build.set_defaults(func=run_build)
+
+    calibrate = sub.add_parser(
+        "calibrate", help="fit the score calibration on held-out model views",
+        description="Classify every view of the database with its own model left out, "
+                    "fit the map from the winning class's vote share to the probability "
+                    "that it is right (isotonic), store it in the database, and write a "
+                    "reliability diagram and the expected calibration error.")
+    calibrate.add_argument("db", type=Path)
+    calibrate.add_argument("--k", type=int, default=5)
+    calibrate.add_argument("--out", type=Path, default=None, metavar="DIR",
+                           help="write reliability.png and calibration.json here")
+    calibrate.add_argument("--json", action="store_true")
+    calibrate.set_defaults(func=run_calibrate)
 
     listing = sub.add_parser("list", help="classes, models and views of a database")
     listing.add_argument("db", type=Path)
@@ -73,19 +93,73 @@ def run_build(args: argparse.Namespace) -> int:
         entries = procedural_models(args.classes, args.per_class, args.seed)
     else:
         entries = folder_models(args.models, args.classes, up=args.up)
-    config = BuildConfig(descriptor=args.descriptor, sensor=args.sensor, seed=args.seed)
+        if args.up is None:  # a class table's up axis beats the folder layout's
+            from dataclasses import replace
+
+            entries = [replace(e, up=table[e.class_name].up) if table[e.class_name].up
+                       else e for e in entries]
+    from objcat.shape.views import ViewParams
+
+    for r in args.ranges:
+        check_positive("--ranges", r)
+    config = BuildConfig(descriptor=args.descriptor, sensor=args.sensor, seed=args.seed,
+                         views=ViewParams(ranges=tuple(sorted(args.ranges))))
     added = 0
     with executor_from_args(args) as executor:
         for _ in build(args.out, entries, table, config, executor):
             added += 1
+    calibration = None
+    if not args.no_calibrate:
+        from objcat.shape.calibration import fit_database
+
+        _, report = fit_database(args.out)
+        calibration = {"ece_raw": report["raw"]["ece"],
+                       "ece_calibrated": report["calibrated"]["ece"]}
     with ModelDatabase.open(args.out) as db:
         summary = {"db": str(args.out), "added_models": added,
-                   "skipped_models": len(entries) - added, "classes": db.summary()}
+                   "skipped_models": len(entries) - added, "classes": db.summary(),
+                   "calibration": calibration}
     if args.json:
         print_json(summary)
     else:
         print(f"{args.out}: added {added} models, {len(entries) - added} already there")
         _print_summary(summary["classes"])
+        if calibration:
+            print(f"calibrated on held-out views: ECE {calibration['ece_raw']:.3f} raw, "
+                  f"{calibration['ece_calibrated']:.3f} calibrated (out of fold)")
+    return 0
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    from objcat.io.atomic import atomic_write_text
+    from objcat.shape.calibration import fit_database, plot_reliability
+
+    check_positive("--k", args.k)
+    calibration, report = fit_database(args.db, k=args.k)
+    summary = {"db": str(args.db), "views": report["views"], "k": args.k,
+               "ece_raw": report["raw"]["ece"],
+               "ece_calibrated": report["calibrated"]["ece"],
+               "accuracy": report["raw"]["accuracy"], "calibration": calibration.to_dict(),
+               "reliability": {"raw": report["raw"]["bins"],
+                               "calibrated": report["calibrated"]["bins"]}}
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        plot_reliability({"raw vote share": report["raw"],
+                          "calibrated (out of fold)": report["calibrated"]},
+                         args.out / "reliability.png",
+                         f"{args.db.name}: held-out model views")
+        from objcat.console import to_json
+
+        atomic_write_text(args.out / "calibration.json", to_json(summary, indent=1) + "\n")
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"{args.db}: calibrated on {report['views']} held-out views (leave-one-model-out, "
+          f"k = {args.k}); accuracy {report['raw']['accuracy']:.3f}")
+    print(f"expected calibration error: {report['raw']['ece']:.3f} raw vote share, "
+          f"{report['calibrated']['ece']:.3f} calibrated (out of fold)")
+    if args.out is not None:
+        print(f"wrote {args.out / 'reliability.png'} and {args.out / 'calibration.json'}")
     return 0
 
 

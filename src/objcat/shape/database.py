@@ -20,13 +20,14 @@ import json
 import sqlite3
 import zlib
 from collections.abc import Iterator, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from objcat.errors import InputError
+from objcat.shape.calibration import META_KEY, Calibration
 from objcat.shape.classes import ClassTable
 from objcat.shape.descriptors import default_settings, describe
 from objcat.shape.knn import principal_extents
@@ -68,8 +69,7 @@ class BuildConfig:
         return BuildConfig(self.descriptor, self.sensor, self.seed, self.views, settings)
 
     def to_meta(self) -> dict[str, str]:
-        views = asdict(self.views)
-        views["elevations"] = list(views["elevations"])
+        views = self.views.to_dict()
         return {"schema": str(SCHEMA_VERSION), "descriptor": self.descriptor,
                 "settings": json.dumps(self.settings, sort_keys=True),
                 "sensor": self.sensor, "seed": str(self.seed),
@@ -77,9 +77,8 @@ class BuildConfig:
 
     @classmethod
     def from_meta(cls, meta: dict[str, str]) -> BuildConfig:
-        views = json.loads(meta["views"])
-        views["elevations"] = tuple(views["elevations"])
-        return cls(meta["descriptor"], meta["sensor"], int(meta["seed"]), ViewParams(**views),
+        return cls(meta["descriptor"], meta["sensor"], int(meta["seed"]),
+                   ViewParams.from_dict(json.loads(meta["views"])),
                    json.loads(meta["settings"]))
 
 
@@ -195,6 +194,26 @@ class ModelDatabase:
     @property
     def config(self) -> BuildConfig:
         return BuildConfig.from_meta(self.meta())
+
+    def calibration(self) -> Calibration | None:
+        """The stored score calibration (``objcat models calibrate``), or None."""
+        text = self.meta().get(META_KEY)
+        if text is None:
+            return None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError:
+            raise InputError(self.path, "has a corrupt calibration entry") from None
+        return Calibration.from_dict(data, str(self.path))
+
+    def set_meta(self, key: str, value: str) -> None:
+        with self._db:
+            self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, value))
+
+    def model_boxes(self) -> dict[str, np.ndarray]:
+        """Model name -> its upright box [length, width, height] (metres)."""
+        return {name: np.array([max(x, y), min(x, y), z]) for name, x, y, z in
+                self._db.execute("SELECT name, extent_x, extent_y, extent_z FROM models")}
 
     def model_names(self) -> set[str]:
         return {r[0] for r in self._db.execute("SELECT name FROM models")}

@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from objcat.errors import InputError, check_positive
+from objcat.shape.calibration import Calibration
 from objcat.shape.classes import extent_limits, fits_upright, holds
 
 
@@ -174,10 +175,16 @@ class ShapeClassifier:
 
     def fit(self, descriptors: np.ndarray, classes: np.ndarray, models: np.ndarray,
             views: np.ndarray, class_max: dict[str, np.ndarray],
-            class_min: dict[str, np.ndarray] | None = None) -> ShapeClassifier:
+            class_min: dict[str, np.ndarray] | None = None,
+            extents: np.ndarray | None = None,
+            calibration: Calibration | None = None) -> ShapeClassifier:
         """descriptors (n, d) with per-row class, model and view; class_max / class_min:
         class -> its largest / smallest [width, depth, height] (class_max in any order;
-        the upright prior needs both, in this order)."""
+        the upright prior needs both, in this order); extents: each view's principal
+        extents (n, 3) (for the held-out calibration); calibration: the map of the
+        winning vote share to a probability (None: raw vote shares)."""
+        self.extents_ = None if extents is None else np.asarray(extents, float)
+        self.calibration_ = calibration
         self.classes_ = np.asarray(classes)
         self.models_ = np.asarray(models)
         self.views_ = np.asarray(views)
@@ -195,12 +202,18 @@ class ShapeClassifier:
         return self
 
     @classmethod
-    def from_database(cls, db, **params) -> ShapeClassifier:
+    def from_database(cls, db, calibrate: bool = True, **params) -> ShapeClassifier:
+        """The classifier of a database's views; ``calibrate``: apply the calibration
+        stored in it (``objcat models calibrate``), when it has a current one."""
         table = db.view_table()
         ranges = db.class_sizes()
+        calibration = db.calibration() if calibrate else None
+        if calibration is not None and calibration.views != len(table.classes):
+            calibration = None  # fitted before models were added: stale
         return cls(**params).fit(table.descriptors, table.classes, table.models,
                                  table.views, {c: hi for c, (_, hi) in ranges.items()},
-                                 {c: lo for c, (lo, _) in ranges.items()})
+                                 {c: lo for c, (lo, _) in ranges.items()},
+                                 table.extents, calibration)
 
     def allowed_classes(self, extents: np.ndarray | None,
                         upright: np.ndarray | None = None) -> list[str]:
@@ -220,10 +233,12 @@ class ShapeClassifier:
 
     def classify(self, descriptor: np.ndarray, extents: np.ndarray | None = None,
                  exclude_model: str | None = None,
-                 upright: np.ndarray | None = None) -> Classification:
+                 upright: np.ndarray | None = None,
+                 calibrated: bool = True) -> Classification:
         """Rank classes for one view descriptor; ``extents`` feed the size prior, and
         ``upright`` ([length, width, height] on a support plane) its upright form;
-        ``exclude_model`` leaves one model's views out (leave-one-model-out)."""
+        ``exclude_model`` leaves one model's views out (leave-one-model-out);
+        ``calibrated``: scores through the fitted calibration (when there is one)."""
         allowed_classes = self.allowed_classes(extents, upright)
         lookup = np.isin(self.class_names_, allowed_classes)
         mask = lookup[self.class_codes_]
@@ -232,10 +247,11 @@ class ShapeClassifier:
             if code < len(self.model_names_) and self.model_names_[code] == exclude_model:
                 mask &= self.model_codes_ != code
         index, distance = self.index_.kneighbors(descriptor, self.k, mask)
-        return self._vote(index, distance, allowed_classes)
+        return self._vote(index, distance, allowed_classes,
+                          self.calibration_ if calibrated else None)
 
-    def _vote(self, index: np.ndarray, distance: np.ndarray,
-              allowed: list[str]) -> Classification:
+    def _vote(self, index: np.ndarray, distance: np.ndarray, allowed: list[str],
+              calibration: Calibration | None = None) -> Classification:
         weights = 1.0 / (distance + 1e-6)
         scores: dict[str, float] = {}
         for i, w in zip(index, weights, strict=True):
@@ -243,11 +259,26 @@ class ShapeClassifier:
         total = sum(scores.values()) or 1.0
         ranking = sorted(((c, s / total) for c, s in scores.items()),
                          key=lambda cs: (-cs[1], cs[0]))
+        if calibration is not None and ranking:
+            ranking = calibrated_ranking(ranking, calibration)
         neighbours = [Neighbour(str(self.models_[i]), str(self.classes_[i]),
                                 int(self.views_[i]), float(d))
                       for i, d in zip(index, distance, strict=True)]
         dropped = [c for c in self.class_names_ if c not in allowed]
         return Classification(ranking, neighbours, dropped)
+
+
+def calibrated_ranking(ranking: list[tuple[str, float]], calibration: Calibration
+                       ) -> list[tuple[str, float]]:
+    """The winner's raw vote share through the calibration; the other classes share the
+    rest in proportion to their votes (nothing when the winner had every vote: the rest
+    is the chance that the answer is none of these, so scores may sum below 1)."""
+    top, share = ranking[0]
+    p = float(calibration(share))
+    rest = 1.0 - share
+    out = [(top, p)]
+    out += [(c, s * (1.0 - p) / rest if rest > 1e-12 else 0.0) for c, s in ranking[1:]]
+    return out
 
 
 # Fused single-pass kernels: one read of each matrix per query. (Multi-threaded BLAS

@@ -31,21 +31,44 @@ from objcat.sensors.intrinsics import Intrinsics
 @dataclass(frozen=True)
 class ViewParams:
     """azimuths: number of azimuth steps around the up (+z) axis; elevations (degrees);
-    window: image side in pixels; fill: fraction of the window the model should cover."""
+    window: image side in pixels; fill: fraction of the window the model should cover.
+
+    ranges: empty (the default): one zoomed view per angle as above. Otherwise the
+    robot's distances (metres) each angle is also rendered from, through the sensor's
+    own focal length: the points are as many and as noisy as a real candidate's at that
+    range (a mug 2 m away is a few hundred points with centimetre depth steps, not 5000
+    clean ones). Views are range-major: the zoomed views first, then each range's."""
 
     azimuths: int = 8
     elevations: tuple[float, ...] = (-45.0, 0.0, 45.0)
     window: int = 100
     fill: float = 0.5
+    ranges: tuple[float, ...] = ()
 
     @property
     def count(self) -> int:
-        return self.azimuths * len(self.elevations)
+        return self.azimuths * len(self.elevations) * (1 + len(self.ranges))
 
     def angles(self) -> list[tuple[float, float]]:
-        """(azimuth, elevation) in degrees per view, elevation-major."""
+        """(azimuth, elevation) in degrees per view, elevation-major (one range)."""
         step = 360.0 / self.azimuths
         return [(a * step, e) for e in self.elevations for a in range(self.azimuths)]
+
+    def to_dict(self) -> dict:
+        """Plain data for a database's meta table; ``ranges`` only when set, so that
+        databases built before it existed keep their settings string."""
+        out = {"azimuths": self.azimuths, "elevations": list(self.elevations),
+               "window": self.window, "fill": self.fill}
+        if self.ranges:
+            out["ranges"] = list(self.ranges)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ViewParams:
+        data = dict(data)
+        data["elevations"] = tuple(data["elevations"])
+        data["ranges"] = tuple(data.get("ranges", ()))
+        return cls(**data)
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,7 +153,28 @@ def render_views(mesh: Mesh, sensor, params: ViewParams = ViewParams(), seed: in
                            seed_i)
         views.append(View(index, azimuth, elevation, distance, focal,
                           probe.cloud.valid_points()))
+    index = len(views)
+    for far in params.ranges:
+        for azimuth, elevation in params.angles():
+            views.append(_range_view(mesh, sensor, model, index, azimuth, elevation, far,
+                                     radius, [seed, index]))
+            index += 1
     return views
+
+
+def _range_view(mesh: Mesh, sensor, model, index: int, azimuth: float, elevation: float,
+                distance: float, radius: float, seed) -> View:
+    """One view from ``distance`` (inside the sensor's range) at the sensor's own focal
+    length, the window just large enough for the bounding sphere."""
+    from objcat.sensors.simulator import render
+
+    distance = float(min(max(distance, sensor.min_range + radius),
+                         max(sensor.max_range - radius, sensor.min_range + radius)))
+    focal = float(sensor.intrinsics.fy)
+    side = int(math.ceil(2.2 * radius * focal / max(distance - radius, 1e-3))) + 4
+    pose = look_at(azimuth, elevation, distance)
+    shot = render([mesh], window_intrinsics(side, focal), pose, model, seed)
+    return View(index, azimuth, elevation, distance, focal, shot.cloud.valid_points())
 
 
 def _longest_focal(corners: np.ndarray, pose: np.ndarray, window: int) -> float:
