@@ -19,9 +19,10 @@ from pathlib import Path
 
 from objcat.experiments.naming import CHAIR_META, confusion, decomposition, folder_samples
 from objcat.scene.classify import DatabaseClassifier
-from objcat.scene.evaluate import MOSD_CLASS_MAP
+from objcat.scene.evaluate import MOSD_CLASS_MAP, map_class
 from objcat.scene.pipeline import UNKNOWN
 from objcat.segment.candidates import CandidateExtractor
+from objcat.shape.calibration import reliability
 
 HOME_CLASSES = ("table", "dining_chair", "office_chair", "armchair", "mug", "cup", "bowl",
                 "plate", "bottle", "can", "cereal_box", "ball")
@@ -58,13 +59,14 @@ def main() -> None:
             args.cache.parent.mkdir(parents=True, exist_ok=True)
             args.cache.write_bytes(pickle.dumps(samples))
     classifier = DatabaseClassifier(args.db)
-    labels, scores = [], []
+    labels, scores, best = [], [], []
     for s in samples:
         verdict = classifier.classify_points(s.points, s.box, s.box)
-        best = max(verdict.scores, key=lambda c: (verdict.scores[c], c), default=UNKNOWN)
-        score = verdict.scores.get(best, 0.0)
-        labels.append(best if score >= args.min_score and score > 0 else UNKNOWN)
+        top = max(verdict.scores, key=lambda c: (verdict.scores[c], c), default=UNKNOWN)
+        score = verdict.scores.get(top, 0.0)
+        labels.append(top if score >= args.min_score and score > 0 else UNKNOWN)
         scores.append(score)
+        best.append(top)
     class_map = MOSD_CLASS_MAP if args.mosd else None
     classes = None if args.mosd else HOME_CLASSES
     tables = {"classes": decomposition(samples, labels, classes, class_map)}
@@ -83,6 +85,19 @@ def main() -> None:
             print(json.dumps({"benchmark": "naming", "table": name, **row}))
     for kind, matrix in kinds.items():
         print(json.dumps({"benchmark": "naming", "confusion": kind, "matrix": matrix}))
+    for kind in ("extracted", "oracle"):
+        keep = [i for i, s in enumerate(samples) if s.kind == kind
+                and (classes is None or s.truth in classes)]
+        named = [map_class(labels[i] if labels[i] != UNKNOWN else best[i], class_map)
+                 for i in keep]
+        rel = reliability([scores[i] for i in keep],
+                          [named[j] == map_class(samples[i].truth, None)
+                           for j, i in enumerate(keep)])
+        unknown = sum(labels[i] == UNKNOWN for i in keep)
+        print(json.dumps({"benchmark": "naming", "calibration": kind, "ece": rel["ece"],
+                          "accuracy": rel["accuracy"], "samples": rel["samples"],
+                          "unknown": unknown, "min_score": args.min_score,
+                          "bins": rel["bins"]}))
     false = [labels[i] for i, s in enumerate(samples) if s.kind == "false"]
     print(json.dumps({"benchmark": "naming", "false_candidates": len(false),
                       "named_unknown": sum(lab == UNKNOWN for lab in false)}))

@@ -24,7 +24,6 @@ from pathlib import Path
 from objcat.io import read_cloud
 from objcat.scene.classify import DatabaseClassifier
 from objcat.scene.evaluate import (
-    MOSD_CLASS_MAP,
     classification_table,
     evaluate_frame,
     extraction_table,
@@ -42,10 +41,16 @@ DATA = Path(os.environ.get("OBJCAT_DATA", Path(__file__).resolve().parents[2] / 
                            / "data"))
 
 
+#: the database's classes: the household boxes and cylinders of objcat/data/classes.json
+#: (carton left out: see docs/scene.md)
+MOSD_DB_CLASSES = ["bottle", "bowl", "box", "can", "cereal_box", "cup", "mug", "plate",
+                   "small_box", "tea_box"]
+
+
 def ensure_database(path: Path, per_class: int, seed: int, descriptor: str) -> float:
     """Build (or complete) the procedural-model database; returns the seconds spent."""
     start = time.perf_counter()
-    classes = sorted(MOSD_CLASS_MAP)
+    classes = MOSD_DB_CLASSES
     for _ in build(path, procedural_models(classes, per_class, seed=seed), load_class_table(),
                    BuildConfig(descriptor=descriptor, seed=seed)):
         pass
@@ -89,7 +94,7 @@ def main() -> None:
     seconds = ensure_database(args.db, args.per_class, args.seed, args.descriptor)
     print(json.dumps({"benchmark": "scene_eval", "database": str(args.db),
                       "descriptor": args.descriptor, "upright_prior": not args.no_upright,
-                      "classes": sorted(MOSD_CLASS_MAP), "per_class": args.per_class,
+                      "classes": MOSD_DB_CLASSES, "per_class": args.per_class,
                       "build_seconds": round(seconds, 1)}))
     classifier = DatabaseClassifier(args.db, upright=not args.no_upright)
     tables = []

@@ -12,7 +12,7 @@ from objcat.scenes.shapes import triangulate_polygon
 ARENA = {"staircase", "step", "spiral_staircase", "wall", "wall_corner", "box", "pitch_ramp",
          "roll_ramp", "floor"}
 HOME = {"table", "dining_chair", "office_chair", "armchair", "mug", "cup", "bowl", "plate",
-        "bottle", "can", "cereal_box", "ball"}
+        "bottle", "can", "cereal_box", "ball", "small_box", "tea_box", "carton"}
 
 
 def test_every_class_of_the_issue_is_registered():

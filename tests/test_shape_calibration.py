@@ -87,6 +87,11 @@ def test_fit_database_stores_a_calibration_the_classifier_uses(small_db):
     share = raw.classify(table.descriptors[0], exclude_model=str(table.models[0]))
     assert result.label == share.label
     assert result.ranking[0][1] == pytest.approx(calibration(share.ranking[0][1]))
+    # a query unlike every view (clutter) scores 0 rather than a confident class
+    assert np.isfinite(calibration.max_distance)
+    far = clf.classify(table.descriptors[0] + 5.0 * calibration.max_distance
+                       / np.sqrt(table.descriptors.shape[1]))
+    assert far.ranking and max(s for _, s in far.ranking) == 0.0
 
 
 def test_a_grown_database_drops_its_stale_calibration(small_db, tmp_path):
@@ -171,3 +176,35 @@ def test_bad_class_table_on_the_command_line_is_one_line(tmp_path, capsys):
                  "--out", str(tmp_path / "x.sqlite")]) == 2
     err = capsys.readouterr().err.strip()
     assert "size_min must be 3 numbers" in err and len(err.splitlines()) == 1
+
+
+# ------------------------------------------------------------------ range views
+
+def test_range_views_stand_on_a_plane_at_the_robots_distance():
+    from objcat.scenes.objects import make_object
+    from objcat.sensors.presets import get_sensor
+    from objcat.shape.views import CUT_HEIGHT, look_at, render_views
+
+    mesh = make_object("can", np.random.default_rng(2)).mesh
+    params = ViewParams(azimuths=2, elevations=(0.0,), ranges=(2.0,),
+                        range_elevations=(30.0,))
+    views = render_views(mesh, get_sensor("kinect"), params, seed=4)
+    assert len(views) == params.count == 4
+    near, far = views[1], views[2]
+    assert far.distance == pytest.approx(2.0) and far.elevation == 30.0
+    # the sensor's own resolution: a can 2 m away is a few hundred points, not 5000
+    assert 50 < len(far.points) < 0.3 * len(near.points)
+    lo, hi = mesh.bounds
+    pose = look_at(far.azimuth, far.elevation, far.distance)
+    world = far.points.astype(float) @ pose[:3, :3].T + pose[:3, 3]
+    bottom = -(hi - lo)[2] / 2
+    assert world[:, 2].min() > bottom + CUT_HEIGHT - 1e-6  # the support plane is cut away
+    assert world[:, 2].max() < (hi - lo)[2] / 2 + 0.03
+
+
+def test_view_params_keep_old_databases_settings():
+    old = {"azimuths": 8, "elevations": [-45.0, 0.0, 45.0], "window": 100, "fill": 0.5}
+    assert ViewParams().to_dict() == old
+    assert ViewParams.from_dict(old) == ViewParams()
+    ranged = ViewParams(ranges=(1.5,))
+    assert ViewParams.from_dict(ranged.to_dict()) == ranged

@@ -43,20 +43,23 @@ class DatabaseClassifier:
     class, both ends; :func:`objcat.shape.classes.fits_upright`); neighbours: how
     many nearest model views the explanation lists; max_points: a candidate is described
     from at most this many of its points (evenly strided; the database's views hold a few
-    thousand, and the voxelised descriptor hardly changes while its cost drops)."""
+    thousand, and the voxelised descriptor hardly changes while its cost drops);
+    upright_fallback: when the upright box fits no class, use the view-independent prior
+    (True) or name nothing (False: the candidate is ``unknown``)."""
 
     name = "shape"
 
     def __init__(self, database: str | Path, k: int = 5, size_prior: bool = True,
                  tolerance: float = 0.15, neighbours: int = 3, max_points: int = 6000,
-                 seed: int = 0, upright: bool = True):
+                 seed: int = 0, upright: bool = True, upright_fallback: bool = False):
         path = Path(database)
         if not path.is_file():
             raise InputError(path, "no such model database")
         with ModelDatabase.open(path) as db:
             config = db.config.resolved()
             self.knn = ShapeClassifier.from_database(db, k=k, size_prior=size_prior,
-                                                     tolerance=tolerance)
+                                                     tolerance=tolerance,
+                                                     upright_fallback=upright_fallback)
         self.database = path
         self.descriptor = config.descriptor
         self.settings = config.settings

@@ -66,6 +66,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="points lower than this above a support belong to it (m)")
     p.add_argument("--k", type=int, default=5, help="kNN neighbours (default 5)")
     p.add_argument("--no-size-prior", action="store_true", help="kNN without the size prior")
+    p.add_argument("--min-score", type=float, default=0.5,
+                   help="name a candidate only when its (calibrated) score reaches this, "
+                        "else 'unknown' (default 0.5: more likely right than wrong)")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.set_defaults(func=run_scene)
@@ -87,7 +90,10 @@ def build_pipeline(args: argparse.Namespace) -> ScenePipeline:
                            if args.rules_dataset else RulesClassifier(args.rules))
     elif args.rules_dataset:
         raise InputError(args.rules_dataset, "--rules-dataset needs --rules")
-    return ScenePipeline(extractor, classifiers, class_map=class_map(args.class_map))
+    if not 0.0 <= args.min_score <= 1.0:
+        raise InputError("--min-score", f"must be in [0, 1], got {args.min_score}")
+    return ScenePipeline(extractor, classifiers, class_map=class_map(args.class_map),
+                         min_score=args.min_score)
 
 
 def class_map(spec: str | None) -> dict[str, str] | None:

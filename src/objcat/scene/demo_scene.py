@@ -1,5 +1,8 @@
 """The demo's scene step: a simulated home frame, a model database built from procedural
-models, and the scene pipeline's annotated picture of what stands on the floor and tables.
+models of every class the home scenes hold, calibrated on its held-out views, and the
+scene pipeline's annotated picture of what stands on the floor and tables. A candidate
+whose calibrated score is below ``min_score`` is shown as ``unknown`` rather than named
+with a confidence it does not have.
 """
 
 from __future__ import annotations
@@ -15,10 +18,13 @@ from objcat.scene.pipeline import ScenePipeline
 from objcat.scene.render import render_scene, save_png
 from objcat.segment.support import RobotGeometry
 
-DEMO_CLASSES = ("bottle", "bowl", "can", "cereal_box", "cup", "mug", "plate")
+#: the twelve classes of the home scenes' furniture and tabletop objects
+DEMO_CLASSES = ("armchair", "ball", "bottle", "bowl", "can", "cereal_box", "cup",
+                "dining_chair", "mug", "office_chair", "plate", "table")
 
 
-def scene_demo(out: Path, seed: int = 0, per_class: int = 1, scene: int = 1) -> Path:
+def scene_demo(out: Path, seed: int = 0, per_class: int = 3, scene: int = 1,
+               min_score: float = 0.5) -> Path:
     """Run the pipeline on simulated home scene ``scene``; returns the picture's path."""
     from objcat.scenes.generate import simulate_scene
     from objcat.sensors.presets import get_sensor
@@ -28,12 +34,15 @@ def scene_demo(out: Path, seed: int = 0, per_class: int = 1, scene: int = 1) -> 
 
     out.mkdir(parents=True, exist_ok=True)
     db = out / "demo_models.db"
+    from objcat.shape.calibration import fit_database
+
     for _ in build(db, procedural_models(DEMO_CLASSES, per_class, seed=seed),
                    load_class_table(), BuildConfig(seed=seed)):
         pass
+    fit_database(db)  # needs >= 2 models per class: each is held out in turn
     rendering, record = simulate_scene("home", get_sensor("kinect"), seed, scene)
     robot = RobotGeometry.from_pose(np.asarray(record["camera"]["pose"]))
-    pipeline = ScenePipeline(classifiers=[DatabaseClassifier(db)])
+    pipeline = ScenePipeline(classifiers=[DatabaseClassifier(db)], min_score=min_score)
     result = pipeline.run(rendering.cloud, robot, scene="demo")
     picture = out / "scene_detections.png"
     save_png(render_scene(rendering.cloud, result), picture)

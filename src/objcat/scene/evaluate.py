@@ -30,7 +30,7 @@ from objcat.scene.pipeline import UNKNOWN, SceneResult
 
 #: model-database classes -> mOSD's two classes (its scene categories' objects)
 MOSD_CLASS_MAP = {
-    "box": "box", "cereal_box": "box",
+    "box": "box", "cereal_box": "box", "small_box": "box", "tea_box": "box", "carton": "box",
     "mug": "cylindric", "cup": "cylindric", "bowl": "cylindric", "plate": "cylindric",
     "can": "cylindric", "bottle": "cylindric",
 }

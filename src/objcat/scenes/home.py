@@ -250,3 +250,47 @@ def ball(rng: np.random.Generator) -> tuple[Mesh, dict]:
     t = np.linspace(0.0, math.pi, 17)
     profile = [(radius * math.sin(a), radius * (1 - math.cos(a))) for a in t]
     return lathe(profile, ["surface"] * 16, 32), {"radius": radius}
+
+
+def _household_box(rng: np.random.Generator, lo: float, hi: float, thin: float
+                   ) -> tuple[Mesh, dict]:
+    """A closed box with sides drawn in [lo, hi] (the shortest at least ``thin``), standing
+    on any of its faces: the longer horizontal side along y, as the class table reads."""
+    sides = sorted([draw(rng, lo, hi), draw(rng, lo, hi), draw(rng, max(lo, thin), hi)])
+    if rng.random() < 0.5:  # standing on its largest face or upright on a smaller one
+        width, depth, height = sides[2], sides[1], sides[0]
+    else:
+        width, depth, height = sides[2], sides[0], sides[1]
+    return box((0, 0, 0), (depth, width, height), _BOX_FACES), {
+        "depth": depth, "width": width, "height": height}
+
+
+@object_class("small_box", "home", (0.03, 0.03, 0.03), (0.15, 0.15, 0.15))
+def small_box(rng: np.random.Generator) -> tuple[Mesh, dict]:
+    """A small household box (matches, pills, jewellery, tea lights): 3-15 cm sides."""
+    return _household_box(rng, 0.03, 0.15, 0.03)
+
+
+@object_class("tea_box", "home", (0.05, 0.05, 0.05), (0.13, 0.22, 0.22))
+def tea_box(rng: np.random.Generator) -> tuple[Mesh, dict]:
+    """A tea, cracker or spice box: one long side of 10-22 cm, the others 5-13 cm."""
+    length, a, b = draw(rng, 0.1, 0.22), draw(rng, 0.05, 0.13), draw(rng, 0.05, 0.13)
+    upright = rng.random() < 0.5  # long side up, or lying on its side
+    depth, other = min(a, b), max(a, b)
+    if upright:
+        width, height = other, length
+        if width < depth:
+            width, depth = depth, width
+        return box((0, 0, 0), (depth, width, height), _BOX_FACES), {
+            "depth": depth, "width": width, "height": height}
+    return box((0, 0, 0), (other, length, depth), _BOX_FACES), {
+        "depth": other, "width": length, "height": depth}
+
+
+@object_class("carton", "home", (0.1, 0.15, 0.08), (0.3, 0.35, 0.3))
+def carton(rng: np.random.Generator) -> tuple[Mesh, dict]:
+    """A parcel, shoe or storage box: 15-35 cm long, 10-30 cm deep, 8-30 cm high."""
+    length, depth, height = draw(rng, 0.15, 0.35), draw(rng, 0.1, 0.3), draw(rng, 0.08, 0.3)
+    depth = min(depth, length)
+    return box((0, 0, 0), (depth, length, height), _BOX_FACES), {
+        "depth": depth, "width": length, "height": height}

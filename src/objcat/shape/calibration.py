@@ -40,15 +40,22 @@ class Calibration:
     samples: int = 0
     views: int = 0
     """how many views the database had when fitted (a grown database needs a refit)."""
+    max_distance: float = float("inf")
+    """a query farther than this from its nearest view is like no view the calibration
+    saw (the 99th percentile of the held-out views' nearest distances): its score is 0,
+    so that clutter and fragments come out ``unknown`` instead of a confident class."""
 
     def __call__(self, raw: float | np.ndarray) -> float | np.ndarray:
         out = np.interp(raw, self.x, self.y)
         return float(out) if np.ndim(out) == 0 else out
 
     def to_dict(self) -> dict:
-        return {"method": "isotonic", "x": [round(v, 6) for v in self.x],
-                "y": [round(v, 6) for v in self.y], "samples": self.samples,
-                "views": self.views}
+        out = {"method": "isotonic", "x": [float(v) for v in self.x],
+               "y": [float(v) for v in self.y], "samples": self.samples,
+               "views": self.views}
+        if np.isfinite(self.max_distance):
+            out["max_distance"] = float(self.max_distance)
+        return out
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "calibration") -> Calibration:
@@ -59,7 +66,8 @@ class Calibration:
         if len(x) != len(y) or not x or any(b < a for a, b in zip(x, x[1:], strict=False)):
             raise InputError(source, "bad calibration: x must be non-empty and ascending, "
                              "with one y per x")
-        return cls(x, y, int(data.get("samples", 0)), int(data.get("views", 0)))
+        return cls(x, y, int(data.get("samples", 0)), int(data.get("views", 0)),
+                   float(data.get("max_distance", float("inf"))))
 
 
 def isotonic(raw: np.ndarray, correct: np.ndarray, min_count: int = 20) -> Calibration:
@@ -151,17 +159,17 @@ def dumps(calibration: Calibration) -> str:
 
 def held_out_scores(classifier, model_boxes: dict[str, np.ndarray], stride: int = 1,
                     first_view: int = 0
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                    ) -> tuple[np.ndarray, ...]:
     """Leave-one-model-out answers on the database's own views: for every ``stride``-th
     view, the raw vote share of the winning class, whether it is the view's class, and
     the winning class. The size prior gets the view's principal extents and the model's
     upright box ([length, width, height], ``model_boxes``), as a candidate standing on a
     support plane would give it. Only views numbered ``first_view`` or higher are asked
     (a database rendered at robot ranges asks its range views: they look like real
-    candidates). Returns (view rows, raw shares, right, named).
+    candidates). Returns (view rows, raw shares, right, named, nearest distance).
     ``classifier``: a fitted, uncalibrated :class:`objcat.shape.knn.ShapeClassifier`."""
     descriptors = classifier.index_.descriptors_
-    rows, raw, right, named = [], [], [], []
+    rows, raw, right, named, nearest = [], [], [], [], []
     asked = np.flatnonzero(classifier.views_ >= first_view)[::stride]
     for i in asked:
         model = str(classifier.models_[i])
@@ -173,10 +181,12 @@ def held_out_scores(classifier, model_boxes: dict[str, np.ndarray], stride: int 
             continue
         label, share = result.ranking[0]
         rows.append(i)
+        nearest.append(result.neighbours[0].distance)
         raw.append(share)
         right.append(label == classifier.classes_[i])
         named.append(label)
-    return np.asarray(rows), np.asarray(raw), np.asarray(right, bool), np.asarray(named)
+    return (np.asarray(rows), np.asarray(raw), np.asarray(right, bool), np.asarray(named),
+            np.asarray(nearest))
 
 
 def fit_database(path: str | Path, k: int = 5, stride: int = 1) -> tuple[Calibration, dict]:
@@ -190,10 +200,12 @@ def fit_database(path: str | Path, k: int = 5, stride: int = 1) -> tuple[Calibra
         classifier = ShapeClassifier.from_database(db, k=k, calibrate=False)
         views = db.config.views
         first = views.azimuths * len(views.elevations) if views.ranges else 0
-        rows, raw, right, _ = held_out_scores(classifier, db.model_boxes(), stride, first)
+        rows, raw, right, _, nearest = held_out_scores(classifier, db.model_boxes(), stride,
+                                                       first)
         fitted = isotonic(raw, right)
         calibration = Calibration(fitted.x, fitted.y, fitted.samples,
-                                  len(classifier.classes_))
+                                  len(classifier.classes_),
+                                  float(np.percentile(nearest, 99)))
         db.set_meta(META_KEY, dumps(calibration))
         # out-of-fold check: models in two halves, each half's map scores the other half
         half = np.asarray([zlib_half(str(m)) for m in classifier.models_[rows]])

@@ -35,8 +35,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--class-table", type=Path, default=None, metavar="JSON",
                        help="class size table (default: objcat/data/classes.json)")
     build.add_argument("--ranges", type=float, nargs="+", default=(), metavar="M",
-                       help="also render every viewpoint from these robot distances (m) at "
-                            "the sensor's own resolution, as real candidates look")
+                       help="render every model as a candidate: standing on a plane, seen "
+                            "from these robot distances (m) at the sensor's own resolution, "
+                            "instead of the paper's 24 zoomed views")
+    build.add_argument("--zoomed", action="store_true",
+                       help="with --ranges: keep the 24 zoomed views as well")
     build.add_argument("--up", choices=("x", "y", "z"), default=None,
                        help="up axis of the folder's models (default: the layout's)")
     build.add_argument("--no-calibrate", action="store_true",
@@ -73,6 +76,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     query.add_argument("--no-prior", action="store_true", help="no bounding-box size prior")
     query.add_argument("--tolerance", type=float, default=0.15,
                        help="relative slack of the size prior (default 0.15)")
+    query.add_argument("--min-score", type=float, default=0.5,
+                       help="below this (calibrated) score the answer is 'unknown' "
+                            "(default 0.5)")
     query.add_argument("--json", action="store_true")
     query.set_defaults(func=run_query)
 
@@ -102,8 +108,14 @@ def run_build(args: argparse.Namespace) -> int:
 
     for r in args.ranges:
         check_positive("--ranges", r)
+    if args.zoomed and not args.ranges:
+        raise InputError("--zoomed", "only means something with --ranges")
+    views = ViewParams()
+    if args.ranges:
+        views = ViewParams(elevations=views.elevations if args.zoomed else (),
+                           ranges=tuple(sorted(args.ranges)))
     config = BuildConfig(descriptor=args.descriptor, sensor=args.sensor, seed=args.seed,
-                         views=ViewParams(ranges=tuple(sorted(args.ranges))))
+                         views=views)
     added = 0
     with executor_from_args(args) as executor:
         for _ in build(args.out, entries, table, config, executor):
@@ -215,9 +227,15 @@ def run_query(args: argparse.Namespace) -> int:
                                                    tolerance=args.tolerance)
     descriptor = describe(points, config.descriptor, config.settings, seed=config.seed)
     result = classifier.classify(descriptor, principal_extents(points))
+    top, score = result.ranking[0] if result.ranking else ("unknown", 0.0)
+    label = top if score >= args.min_score and score > 0 else "unknown"
     if args.json:
-        print_json(result.to_dict())
+        print_json({"class": label, "score": round(float(score), 6),
+                    "calibrated": classifier.calibration_ is not None, **result.to_dict()})
         return 0
+    print(f"class: {label} (score {score:.3f}"
+          + (", calibrated" if classifier.calibration_ is not None else ", raw vote share")
+          + ")")
     print_table([(i + 1, c, s) for i, (c, s) in enumerate(result.ranking)],
                 ["rank", "class", "score"])
     print()

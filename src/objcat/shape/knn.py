@@ -160,10 +160,14 @@ class Classification:
 class ShapeClassifier:
     """kNN over database views. k: neighbours that vote; size_prior: drop classes that
     cannot hold the query; tolerance: relative slack of the prior; upright_tolerance:
-    relative slack of the upright-box prior (queries with an ``upright`` box)."""
+    relative slack of the upright-box prior (queries with an ``upright`` box);
+    upright_fallback: when an upright box fits no class, fall back to the
+    view-independent prior (True) or answer nothing (False: an object standing on a plane
+    whose height no class has is none of them: a furniture fragment, clutter)."""
 
     def __init__(self, k: int = 5, size_prior: bool = True, tolerance: float = 0.15,
-                 rank: int = 64, upright_tolerance: float = 0.2):
+                 rank: int = 64, upright_tolerance: float = 0.2,
+                 upright_fallback: bool = True):
         check_positive("k", k)
         check_positive("tolerance", tolerance, allow_zero=True)
         check_positive("upright_tolerance", upright_tolerance, allow_zero=True)
@@ -172,6 +176,7 @@ class ShapeClassifier:
         self.tolerance = tolerance
         self.rank = rank
         self.upright_tolerance = upright_tolerance
+        self.upright_fallback = upright_fallback
 
     def fit(self, descriptors: np.ndarray, classes: np.ndarray, models: np.ndarray,
             views: np.ndarray, class_max: dict[str, np.ndarray],
@@ -224,7 +229,7 @@ class ShapeClassifier:
         if upright is not None:
             fit = [c for c in self.class_names_ if c not in self.class_ranges_
                    or fits_upright(*self.class_ranges_[c], upright, self.upright_tolerance)]
-            if fit:
+            if fit or not self.upright_fallback:
                 return fit
         if extents is None:
             return list(self.class_names_)
@@ -246,6 +251,8 @@ class ShapeClassifier:
             code = np.searchsorted(self.model_names_, exclude_model)
             if code < len(self.model_names_) and self.model_names_[code] == exclude_model:
                 mask &= self.model_codes_ != code
+        if not allowed_classes:
+            return Classification([], [], list(self.class_names_))
         index, distance = self.index_.kneighbors(descriptor, self.k, mask)
         return self._vote(index, distance, allowed_classes,
                           self.calibration_ if calibrated else None)
@@ -260,7 +267,10 @@ class ShapeClassifier:
         ranking = sorted(((c, s / total) for c, s in scores.items()),
                          key=lambda cs: (-cs[1], cs[0]))
         if calibration is not None and ranking:
-            ranking = calibrated_ranking(ranking, calibration)
+            if len(distance) and distance[0] > calibration.max_distance:
+                ranking = [(c, 0.0) for c, _ in ranking]  # like no view it was fitted on
+            else:
+                ranking = calibrated_ranking(ranking, calibration)
         neighbours = [Neighbour(str(self.models_[i]), str(self.classes_[i]),
                                 int(self.views_[i]), float(d))
                       for i, d in zip(index, distance, strict=True)]

@@ -25,6 +25,7 @@ import numpy as np
 
 from objcat.errors import InputError
 from objcat.geometry.mesh import Mesh
+from objcat.scenes.shapes import box
 from objcat.sensors.intrinsics import Intrinsics
 
 
@@ -34,20 +35,31 @@ class ViewParams:
     window: image side in pixels; fill: fraction of the window the model should cover.
 
     ranges: empty (the default): one zoomed view per angle as above. Otherwise the
-    robot's distances (metres) each angle is also rendered from, through the sensor's
-    own focal length: the points are as many and as noisy as a real candidate's at that
-    range (a mug 2 m away is a few hundred points with centimetre depth steps, not 5000
-    clean ones). Views are range-major: the zoomed views first, then each range's."""
+    robot's distances (metres) the model is also seen from as a candidate: standing on
+    a support plane, from each azimuth and each of ``range_elevations`` (a robot looks
+    down on what stands on a table or the floor, never up from under it), through the
+    sensor's own focal length, so that the points are as many and as noisy as a real
+    candidate's at that range (a mug 2 m away is a few hundred points with centimetre
+    depth steps, not 5000 clean ones), with the mixed pixels and shadows the plane
+    causes, and cut 1 cm above the plane as the candidate extractor cuts. Views are
+    numbered range-major: the zoomed views first, then each range's."""
 
     azimuths: int = 8
     elevations: tuple[float, ...] = (-45.0, 0.0, 45.0)
     window: int = 100
     fill: float = 0.5
     ranges: tuple[float, ...] = ()
+    range_elevations: tuple[float, ...] = (15.0, 35.0)
 
     @property
     def count(self) -> int:
-        return self.azimuths * len(self.elevations) * (1 + len(self.ranges))
+        return self.azimuths * (len(self.elevations)
+                                + len(self.range_elevations) * len(self.ranges))
+
+    def range_angles(self) -> list[tuple[float, float]]:
+        """(azimuth, elevation) in degrees of each range's views, elevation-major."""
+        step = 360.0 / self.azimuths
+        return [(a * step, e) for e in self.range_elevations for a in range(self.azimuths)]
 
     def angles(self) -> list[tuple[float, float]]:
         """(azimuth, elevation) in degrees per view, elevation-major (one range)."""
@@ -61,6 +73,7 @@ class ViewParams:
                "window": self.window, "fill": self.fill}
         if self.ranges:
             out["ranges"] = list(self.ranges)
+            out["range_elevations"] = list(self.range_elevations)
         return out
 
     @classmethod
@@ -68,6 +81,8 @@ class ViewParams:
         data = dict(data)
         data["elevations"] = tuple(data["elevations"])
         data["ranges"] = tuple(data.get("ranges", ()))
+        if "range_elevations" in data:
+            data["range_elevations"] = tuple(data["range_elevations"])
         return cls(**data)
 
 
@@ -154,18 +169,29 @@ def render_views(mesh: Mesh, sensor, params: ViewParams = ViewParams(), seed: in
         views.append(View(index, azimuth, elevation, distance, focal,
                           probe.cloud.valid_points()))
     index = len(views)
-    for far in params.ranges:
-        for azimuth, elevation in params.angles():
-            views.append(_range_view(mesh, sensor, model, index, azimuth, elevation, far,
-                                     radius, [seed, index]))
-            index += 1
+    if params.ranges:
+        bottom = float(-(hi - lo)[2] / 2)
+        reach = 3.0 * radius
+        plane = box((-reach, -reach, bottom - 0.03), (reach, reach, bottom), "top")
+        for far in params.ranges:
+            for azimuth, elevation in params.range_angles():
+                views.append(_range_view(mesh, plane, bottom, sensor, model, index, azimuth,
+                                         elevation, far, radius, [seed, index]))
+                index += 1
     return views
 
 
-def _range_view(mesh: Mesh, sensor, model, index: int, azimuth: float, elevation: float,
-                distance: float, radius: float, seed) -> View:
-    """One view from ``distance`` (inside the sensor's range) at the sensor's own focal
-    length, the window just large enough for the bounding sphere."""
+#: points lower than this above the support are cut away, as CandidateExtractor's
+#: min_height does
+CUT_HEIGHT = 0.01
+
+
+def _range_view(mesh: Mesh, plane: Mesh, bottom: float, sensor, model, index: int,
+                azimuth: float, elevation: float, distance: float, radius: float,
+                seed) -> View:
+    """One view of the model standing on ``plane`` from ``distance`` (inside the sensor's
+    range) at the sensor's own focal length, the window just large enough for the
+    bounding sphere; only the model's points higher than CUT_HEIGHT above the plane."""
     from objcat.sensors.simulator import render
 
     distance = float(min(max(distance, sensor.min_range + radius),
@@ -173,8 +199,15 @@ def _range_view(mesh: Mesh, sensor, model, index: int, azimuth: float, elevation
     focal = float(sensor.intrinsics.fy)
     side = int(math.ceil(2.2 * radius * focal / max(distance - radius, 1e-3))) + 4
     pose = look_at(azimuth, elevation, distance)
-    shot = render([mesh], window_intrinsics(side, focal), pose, model, seed)
-    return View(index, azimuth, elevation, distance, focal, shot.cloud.valid_points())
+    shot = render([mesh, plane], window_intrinsics(side, focal), pose, model, seed,
+                  object_ids=[0, 1], class_names=["object", "floor"])
+    points = shot.cloud.points.reshape(-1, 3)
+    labels = shot.cloud.labels.reshape(-1)
+    world_z = points @ pose[2, :3] + pose[2, 3]
+    keep = (labels // 10 == 2) & np.isfinite(points).all(axis=1) \
+        & (world_z > bottom + CUT_HEIGHT)
+    return View(index, azimuth, elevation, distance, focal,
+                points[keep].astype(np.float32))
 
 
 def _longest_focal(corners: np.ndarray, pose: np.ndarray, window: int) -> float:
