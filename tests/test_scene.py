@@ -406,6 +406,6 @@ def test_cli_scene_with_database(tmp_path, mosd_learn, tiny_db, capsys):
     assert code == 0
     data = json.loads(capsys.readouterr().out)
     assert {d["class"] for d in data["detections"]} <= {"mug", "cup", "bowl", "cereal_box",
-                                                        "bottle"}
+                                                        "bottle", "unknown"}
     assert all(0 < d["score"] <= 1 for d in data["detections"])
     assert all("shape" in d["explanation"] for d in data["detections"])

@@ -46,8 +46,10 @@ def test_query_json_shape(db, tmp_path, capsys):
     capsys.readouterr()
     assert main(["models", "query", str(db), str(cloud_path), "--k", "3", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert list(result) == ["ranking", "neighbours"]
+    assert list(result) == ["class", "score", "calibrated", "ranking", "neighbours"]
     assert result["ranking"][0]["class"] == "mug"
+    assert result["calibrated"]  # models build fits the calibration at the end
+    assert result["class"] == ("mug" if result["score"] >= 0.5 else "unknown")
     assert len(result["neighbours"]) == 3
     assert set(result["neighbours"][0]) == {"model", "class", "view", "distance"}
     distances = [n["distance"] for n in result["neighbours"]]

@@ -21,6 +21,8 @@ from objcat.segment.support import RobotGeometry
 #: the twelve classes of the home scenes' furniture and tabletop objects
 DEMO_CLASSES = ("armchair", "ball", "bottle", "bowl", "can", "cereal_box", "cup",
                 "dining_chair", "mug", "office_chair", "plate", "table")
+#: the robot distance the demo's models are seen from (objcat models build --ranges)
+DEMO_RANGES = (1.8,)
 
 
 def scene_demo(out: Path, seed: int = 0, per_class: int = 3, scene: int = 1,
@@ -35,9 +37,11 @@ def scene_demo(out: Path, seed: int = 0, per_class: int = 3, scene: int = 1,
     out.mkdir(parents=True, exist_ok=True)
     db = out / "demo_models.db"
     from objcat.shape.calibration import fit_database
+    from objcat.shape.views import ViewParams
 
+    views = ViewParams(elevations=(), ranges=DEMO_RANGES)  # as candidates look
     for _ in build(db, procedural_models(DEMO_CLASSES, per_class, seed=seed),
-                   load_class_table(), BuildConfig(seed=seed)):
+                   load_class_table(), BuildConfig(seed=seed, views=views)):
         pass
     fit_database(db)  # needs >= 2 models per class: each is held out in turn
     rendering, record = simulate_scene("home", get_sensor("kinect"), seed, scene)

@@ -191,13 +191,16 @@ def _range_view(mesh: Mesh, plane: Mesh, bottom: float, sensor, model, index: in
                 seed) -> View:
     """One view of the model standing on ``plane`` from ``distance`` (inside the sensor's
     range) at the sensor's own focal length, the window just large enough for the
-    bounding sphere; only the model's points higher than CUT_HEIGHT above the plane."""
+    bounding sphere but no larger than the sensor's image (a table 1.8 m away does not
+    fit a Kinect's frame either); only the model's points higher than CUT_HEIGHT above
+    the plane."""
     from objcat.sensors.simulator import render
 
     distance = float(min(max(distance, sensor.min_range + radius),
                          max(sensor.max_range - radius, sensor.min_range + radius)))
     focal = float(sensor.intrinsics.fy)
     side = int(math.ceil(2.2 * radius * focal / max(distance - radius, 1e-3))) + 4
+    side = min(side, max(sensor.intrinsics.width, sensor.intrinsics.height))
     pose = look_at(azimuth, elevation, distance)
     shot = render([mesh, plane], window_intrinsics(side, focal), pose, model, seed,
                   object_ids=[0, 1], class_names=["object", "floor"])
