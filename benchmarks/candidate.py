@@ -20,12 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from objcat.scenes.objects import make_object
-from objcat.sensors.presets import get_sensor
-from objcat.shape.database import ModelDatabase
-from objcat.shape.descriptors import describe
-from objcat.shape.knn import ShapeClassifier
-from objcat.shape.views import ViewParams, render_views
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.scenes.objects import make_object  # noqa: E402
+from objcat.sensors.presets import get_sensor  # noqa: E402
+from objcat.shape.database import ModelDatabase  # noqa: E402
+from objcat.shape.descriptors import describe  # noqa: E402
+from objcat.shape.knn import ShapeClassifier  # noqa: E402
+from objcat.shape.views import ViewParams, render_views  # noqa: E402
 
 
 def median_ms(func, calls: int, repeats: int = 5) -> tuple[float, float]:

@@ -17,12 +17,16 @@ import json
 import pickle
 from pathlib import Path
 
-from objcat.experiments.naming import CHAIR_META, confusion, decomposition, folder_samples
-from objcat.scene.classify import DatabaseClassifier
-from objcat.scene.evaluate import MOSD_CLASS_MAP, map_class
-from objcat.scene.pipeline import UNKNOWN
-from objcat.segment.candidates import CandidateExtractor
-from objcat.shape.calibration import reliability
+from objcat import runtime  # noqa: E402
+
+runtime.configure()  # numba's threads and layer, before a stage imports numba
+
+from objcat.experiments.naming import CHAIR_META, confusion, decomposition, folder_samples  # noqa: E402
+from objcat.scene.classify import DatabaseClassifier  # noqa: E402
+from objcat.scene.evaluate import MOSD_CLASS_MAP, map_class  # noqa: E402
+from objcat.scene.pipeline import UNKNOWN  # noqa: E402
+from objcat.segment.candidates import CandidateExtractor  # noqa: E402
+from objcat.shape.calibration import reliability  # noqa: E402
 
 HOME_CLASSES = ("table", "dining_chair", "office_chair", "armchair", "mug", "cup", "bowl",
                 "plate", "bottle", "can", "cereal_box", "ball")
