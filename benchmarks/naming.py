@@ -26,7 +26,7 @@ from objcat.scene.classify import DatabaseClassifier  # noqa: E402
 from objcat.scene.evaluate import MOSD_CLASS_MAP, map_class  # noqa: E402
 from objcat.scene.pipeline import UNKNOWN  # noqa: E402
 from objcat.segment.candidates import CandidateExtractor  # noqa: E402
-from objcat.shape.calibration import reliability  # noqa: E402
+from objcat.shape.calibration import plot_reliability, reliability  # noqa: E402
 
 HOME_CLASSES = ("table", "dining_chair", "office_chair", "armchair", "mug", "cup", "bowl",
                 "plate", "bottle", "can", "cereal_box", "ball")
@@ -51,6 +51,9 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=None, help="first N frames only")
     parser.add_argument("--cache", type=Path, default=None,
                         help="pickle of the extracted samples (reused when present)")
+    parser.add_argument("--reliability", type=Path, default=None, metavar="PNG",
+                        help="write the reliability diagram of the extracted and oracle "
+                             "objects' scores")
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args()
     if args.cache and args.cache.is_file():
@@ -89,6 +92,7 @@ def main() -> None:
             print(json.dumps({"benchmark": "naming", "table": name, **row}))
     for kind, matrix in kinds.items():
         print(json.dumps({"benchmark": "naming", "confusion": kind, "matrix": matrix}))
+    curves = {}
     for kind in ("extracted", "oracle"):
         keep = [i for i, s in enumerate(samples) if s.kind == kind
                 and (classes is None or s.truth in classes)]
@@ -97,11 +101,15 @@ def main() -> None:
         rel = reliability([scores[i] for i in keep],
                           [named[j] == map_class(samples[i].truth, None)
                            for j, i in enumerate(keep)])
+        curves[kind] = rel
         unknown = sum(labels[i] == UNKNOWN for i in keep)
         print(json.dumps({"benchmark": "naming", "calibration": kind, "ece": rel["ece"],
                           "accuracy": rel["accuracy"], "samples": rel["samples"],
                           "unknown": unknown, "min_score": args.min_score,
                           "bins": rel["bins"]}))
+    if args.reliability:
+        plot_reliability(curves, args.reliability,
+                         f"{args.folder.name}: scene candidates, {args.db.name}")
     false = [labels[i] for i, s in enumerate(samples) if s.kind == "false"]
     print(json.dumps({"benchmark": "naming", "false_candidates": len(false),
                       "named_unknown": sum(lab == UNKNOWN for lab in false)}))
