@@ -10,7 +10,6 @@ classes and plots precision-recall curves per class (``pr_curves.png``).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -113,17 +112,17 @@ def class_map(spec: str | None) -> dict[str, str] | None:
 
 def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None:
     """The given robot, else the one a simulator's sidecar describes, else None."""
+    from objcat.scenes.record import camera_pose
     from objcat.segment.support import RobotGeometry
 
     if robot is not None:
         return robot
-    sidecar = path.with_suffix(".json")
-    if not sidecar.is_file():
+    pose = camera_pose(path)
+    if pose is None:
         return None
     try:
-        pose = json.loads(sidecar.read_text())["camera"]["pose"]
-        return RobotGeometry.from_pose(np.asarray(pose, dtype=float))
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+        return RobotGeometry.from_pose(pose)
+    except (TypeError, ValueError):
         return None
 
 
@@ -174,9 +173,10 @@ def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
     """A recording frame by frame: ``detections.jsonl`` (timestamp and detections per
     frame) and ``<frame>.png`` every ``--png-every`` frames; the robot is ``--robot``, else
     the frame's tf pose, else found from the floor."""
-    from objcat.io.frames import frames_from_args, stream_frames
+    from objcat.io.frames import stream_frames
     from objcat.scene.render import render_scene, save_png
     from objcat.segment.support import RobotGeometry
+    from objcat.sensors.recordings import frames_from_args
 
     frames = frames_from_args(args, args.path)
 
@@ -203,7 +203,6 @@ def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
 
 
 def run_scene(args: argparse.Namespace) -> int:
-    from objcat.io.frames import is_stream
     from objcat.scene.evaluate import (
         classification_table,
         evaluate_frame,
@@ -213,6 +212,7 @@ def run_scene(args: argparse.Namespace) -> int:
         pr_curves,
     )
     from objcat.segment.support import RobotGeometry
+    from objcat.sensors.recordings import is_stream
 
     robot = RobotGeometry.from_json_file(args.robot) if args.robot else None
     if not args.path.exists():

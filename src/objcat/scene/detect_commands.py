@@ -10,7 +10,6 @@ IoU >= 0.5 (``evaluation.json``) and a confusion matrix (``confusion.png``).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
@@ -32,9 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--rules-dataset", type=Path, metavar="DATASET",
                    help="the dataset the rules were learned from: its segmentation and "
                         "description parameters (default: dataset build's defaults)")
-    p.add_argument("--min-score", type=float, default=0.5,
+    p.add_argument("--min-score", type=float, default=0.7,
                    help="report candidates whose best rule scores more than this "
-                        "(default 0.5)")
+                        "(default 0.7, chosen on simulator seed 12)")
     p.add_argument("--class-map", metavar="FILE.json|paper|none", default="paper",
                    help="evaluation: classes counted as one (default 'paper': pitch_ramp "
                         "and roll_ramp are 'ramp'; a JSON object of class -> class)")
@@ -63,20 +62,6 @@ def class_map(spec: str) -> dict[str, str]:
     return data
 
 
-def sidecar_pose(path: Path):
-    """The camera's sensor-to-world pose from a simulator's sidecar, or None."""
-    import numpy as np
-
-    sidecar = path.with_suffix(".json")
-    if not sidecar.is_file():
-        return None
-    try:
-        pose = np.asarray(json.loads(sidecar.read_text())["camera"]["pose"], dtype=float)
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError):
-        return None
-    return pose if pose.shape == (4, 4) else None
-
-
 def frame_truth(cloud, path: Path):
     """The frame's ground truth, or None when it has none."""
     from objcat.errors import InputError
@@ -101,6 +86,7 @@ def run_frame(detector, path: Path, args: argparse.Namespace, classes: list[str]
     from objcat.scene.oracle import perfect_scorer, truth_candidates
     from objcat.scene.plane_sets import up_in_sensor
     from objcat.scene.render import save_png
+    from objcat.scenes.record import camera_pose
 
     cloud = read_cloud(path)
     truth = frame_truth(cloud, path)
@@ -108,9 +94,9 @@ def run_frame(detector, path: Path, args: argparse.Namespace, classes: list[str]
         from objcat.errors import InputError
 
         raise InputError(path, "--oracle needs ground truth (a sidecar or an mOSD name)")
-    up = up_in_sensor(sidecar_pose(path))
+    up = up_in_sensor(camera_pose(path))
     if args.oracle is None:
-        result = detector.detect(cloud, sidecar_pose(path))
+        result = detector.detect(cloud, camera_pose(path))
     else:
         planes = detector.segment(cloud)
         given = truth_candidates(planes, truth) if args.oracle != "rules" else None
@@ -144,7 +130,9 @@ def run_detect(args: argparse.Namespace) -> int:
         raise InputError(args.path, "no such file or folder")
     rules = (RulesClassifier.from_dataset(args.rules, args.rules_dataset)
              if args.rules_dataset else RulesClassifier(args.rules))
-    detector = PlaneSetDetector(rules, min_score=args.min_score)
+    # the perfect judge scores a candidate by its IoU (>= 0.5): no rule threshold applies
+    judged = args.oracle in ("rules", "both")
+    detector = PlaneSetDetector(rules, min_score=0.0 if judged else args.min_score)
     mapping = class_map(args.class_map)
     classes = list(dict.fromkeys(mapping.get(c, c) for c in detector.classes))
     args.out.mkdir(parents=True, exist_ok=True)
