@@ -208,3 +208,14 @@ def test_view_params_keep_old_databases_settings():
     assert ViewParams.from_dict(old) == ViewParams()
     ranged = ViewParams(ranges=(1.5,))
     assert ViewParams.from_dict(ranged.to_dict()) == ranged
+
+
+def test_one_model_per_class_cannot_be_calibrated(tmp_path, capsys):
+    path = tmp_path / "one.sqlite"
+    list(build(path, procedural_models(["mug", "plate"], 1, seed=1), load_class_table(), FAST))
+    with pytest.raises(InputError, match="at least 2 models per class, and mug, plate have"):
+        fit_database(path)
+    assert main(["models", "calibrate", str(path)]) == 2
+    assert "at least 2 models" in capsys.readouterr().err
+    with ModelDatabase.open(path) as db:
+        assert db.calibration() is None

@@ -197,6 +197,11 @@ def fit_database(path: str | Path, k: int = 5, stride: int = 1) -> tuple[Calibra
     from objcat.shape.knn import ShapeClassifier
 
     with ModelDatabase.open(path) as db:
+        single = [c["class"] for c in db.summary() if c["models"] < 2]
+        if single:
+            raise InputError(path, "cannot calibrate: leave-one-model-out needs at least 2 "
+                             f"models per class, and {', '.join(single)} "
+                             f"{'has' if len(single) == 1 else 'have'} one")
         classifier = ShapeClassifier.from_database(db, k=k, calibrate=False)
         views = db.config.views
         first = views.azimuths * len(views.elevations) if views.ranges else 0

@@ -124,9 +124,12 @@ def run_build(args: argparse.Namespace) -> int:
     if not args.no_calibrate:
         from objcat.shape.calibration import fit_database
 
-        _, report = fit_database(args.out)
-        calibration = {"ece_raw": report["raw"]["ece"],
-                       "ece_calibrated": report["calibrated"]["ece"]}
+        try:
+            _, report = fit_database(args.out)
+            calibration = {"ece_raw": report["raw"]["ece"],
+                           "ece_calibrated": report["calibrated"]["ece"]}
+        except InputError as exc:  # one model of a class: scores stay raw vote shares
+            calibration = {"skipped": exc.problem}
     with ModelDatabase.open(args.out) as db:
         summary = {"db": str(args.out), "added_models": added,
                    "skipped_models": len(entries) - added, "classes": db.summary(),
@@ -136,7 +139,9 @@ def run_build(args: argparse.Namespace) -> int:
     else:
         print(f"{args.out}: added {added} models, {len(entries) - added} already there")
         _print_summary(summary["classes"])
-        if calibration:
+        if calibration and "skipped" in calibration:
+            print(f"not calibrated ({calibration['skipped']}); scores are raw vote shares")
+        elif calibration:
             print(f"calibrated on held-out views: ECE {calibration['ece_raw']:.3f} raw, "
                   f"{calibration['ece_calibrated']:.3f} calibrated (out of fold)")
     return 0
