@@ -219,3 +219,27 @@ def test_one_model_per_class_cannot_be_calibrated(tmp_path, capsys):
     assert "at least 2 models" in capsys.readouterr().err
     with ModelDatabase.open(path) as db:
         assert db.calibration() is None
+
+
+# ------------------------------------------------------------------ loss decomposition
+
+def test_decomposition_separates_extraction_from_naming():
+    from objcat.experiments.naming import CHAIR_META, Sample, confusion, decomposition
+
+    pts, box = np.zeros((3, 3)), np.ones(3)
+
+    def sample(truth, kind):
+        return Sample("f", 2, truth, kind, pts, box, 1.0)
+
+    samples = [sample("mug", "oracle"), sample("mug", "extracted"),  # extracted, named cup
+               sample("mug", "oracle"),                             # never extracted
+               sample("armchair", "oracle"), sample("armchair", "extracted"),
+               sample("unknown", "false")]
+    labels = ["mug", "cup", "mug", "dining_chair", "dining_chair", "ball"]
+    rows = {r["class"]: r for r in decomposition(samples, labels)}
+    assert (rows["mug"]["objects"], rows["mug"]["extracted"], rows["mug"]["named"],
+            rows["mug"]["oracle_named"]) == (2, 1, 0, 2)
+    assert rows["all"]["extraction_recall"] == pytest.approx(2 / 3)
+    meta = {r["class"]: r for r in decomposition(samples, labels, class_map=CHAIR_META)}
+    assert meta["chair"]["named"] == 1 and meta["chair"]["oracle_named"] == 1
+    assert confusion(["mug", "mug"], ["cup", "mug"]) == {"mug": {"cup": 1, "mug": 1}}
