@@ -4,7 +4,8 @@ output (theories, dataset files, simulated scenes, experiment numbers).
 Runs each command in a fresh process with ``--src`` first on the path, so the same script
 measures two checkouts (e.g. the base commit unpacked by ``git archive``, and the working
 tree). Prints one JSON line per command: the SHA-256 of every file it wrote and of its
-``--json`` output with the wall-clock fields (``seconds``, ``*_ms``...) removed. Compare two
+``--json`` output itself, with the scratch folder's name and the wall-clock fields
+(``seconds``, ``*_ms``...) removed. Compare two
 runs with ``--compare A.jsonl B.jsonl`` (exit 1 when they differ).
 
 Usage: python benchmarks/outputs.py --src SRC [--data DIR] [--work DIR] > A.jsonl
@@ -32,7 +33,7 @@ def _untimed(value):
     """``value`` without wall-clock fields (they differ run to run)."""
     if isinstance(value, dict):
         return {k: _untimed(v) for k, v in value.items()
-                if not any(k == t or k.endswith("_" + t) or k.startswith(t) for t in TIMING_KEYS)}
+                if k not in TIMING_KEYS and not set(k.split("_")) & set(TIMING_KEYS)}
     if isinstance(value, list):
         return [_untimed(v) for v in value]
     return value
@@ -83,11 +84,11 @@ def run(src: Path, data: Path, work: Path) -> None:
         done = subprocess.run([sys.executable, "-m", "objcat", *argv], env=env,
                               capture_output=True, text=True)
         record: dict = {"command": name, "exit": done.returncode}
+        stdout = done.stdout.replace(str(work), "WORK")  # the scratch folder differs
         try:
-            record["stdout"] = hashlib.sha256(json.dumps(
-                _untimed(json.loads(done.stdout)), sort_keys=True).encode()).hexdigest()
+            record["stdout"] = _untimed(json.loads(stdout))
         except json.JSONDecodeError:
-            record["stdout"] = hashlib.sha256(done.stdout.encode()).hexdigest()
+            record["stdout"] = stdout[-2000:]
             record["stderr"] = done.stderr[-300:]
         if folder is not None and folder.is_dir():
             record["files"] = _digest_tree(folder)
@@ -99,7 +100,7 @@ def compare(a: Path, b: Path) -> int:
     right = [json.loads(line) for line in b.read_text().splitlines() if line.strip()]
     differ = 0
     for x, y in zip(left, right, strict=True):
-        same = x == y
+        same = _untimed(x) == _untimed(y)
         differ += not same
         print(json.dumps({"command": x["command"], "identical": same}))
     return 1 if differ else 0
