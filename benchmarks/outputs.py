@@ -39,8 +39,11 @@ def _untimed(value):
     return value
 
 
-def _digest_tree(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+def _digest_tree(folder: Path, work: Path) -> dict[str, str]:
+    """SHA-256 per file, with the scratch folder's name (datasets record their scene
+    paths) replaced."""
+    return {str(p.relative_to(folder)): hashlib.sha256(
+                p.read_bytes().replace(str(work).encode(), b"WORK")).hexdigest()
             for p in sorted(folder.rglob("*")) if p.is_file() and "cache" not in p.parts
             and not p.name.startswith(".")}
 
@@ -91,7 +94,7 @@ def run(src: Path, data: Path, work: Path) -> None:
             record["stdout"] = stdout[-2000:]
             record["stderr"] = done.stderr[-300:]
         if folder is not None and folder.is_dir():
-            record["files"] = _digest_tree(folder)
+            record["files"] = _digest_tree(folder, work)
         print(json.dumps(record), flush=True)
 
 
