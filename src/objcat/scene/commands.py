@@ -62,6 +62,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("out/scene"), help="output folder")
     p.add_argument("--tolerance", type=float, default=0.05,
                    help="clustering distance in metres (default 0.05)")
+    p.add_argument("--segmenter", choices=("clusters", "patches"), default="patches",
+                   help="objects: Euclidean clusters (the paper), or clusters split into "
+                        "convexly joined surface patches (default; organized clouds)")
     p.add_argument("--min-height", type=float, default=0.01,
                    help="points lower than this above a support belong to it (m)")
     p.add_argument("--k", type=int, default=5, help="kNN neighbours (default 5)")
@@ -73,7 +76,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def build_pipeline(args: argparse.Namespace) -> ScenePipeline:
     extractor = CandidateExtractor(tolerance=args.tolerance, min_height=args.min_height,
-                                   seed=args.seed)
+                                   segmenter=args.segmenter, seed=args.seed)
     classifiers: list[CandidateClassifier] = []
     if args.db is not None:
         from objcat.scene.classify import DatabaseClassifier

@@ -11,7 +11,7 @@ also orients the candidate's bounding box (up = the plane normal).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -27,6 +27,8 @@ from objcat.segment.clusters import (
     points_in_polygon,
 )
 from objcat.segment.filters import box_filter_mask
+from objcat.segment.params import KINECT_PARAMS, SegmentationParams
+from objcat.segment.patches import PatchGrouper
 from objcat.segment.support import (
     RobotGeometry,
     detect_support,
@@ -107,6 +109,9 @@ class Candidate:
     hidden_foot: fraction of its bottom edge hidden behind nearer points (organized
               clouds; 0 otherwise): an occluded object may float and still stand.
     hull_gap: distance of its projected centroid from the plane's hull (0 inside).
+    cluster_gap: height above the plane of the lowest point of the Euclidean cluster it
+              was split from (patches segmenter; None when not split): a box standing
+              on another box touches its support through the one below.
     """
 
     indices: np.ndarray
@@ -116,6 +121,7 @@ class Candidate:
     gap: float
     hidden_foot: float = 0.0
     hull_gap: float = 0.0
+    cluster_gap: float | None = None
 
 
 @dataclass(frozen=True)
@@ -126,6 +132,9 @@ class Extraction:
     candidates: list[Candidate]
     rejected: list[tuple[Candidate, str]] = field(default_factory=list)
     timings_ms: dict[str, float] = field(default_factory=dict)
+
+
+SEGMENTERS = ("clusters", "patches")
 
 
 class CandidateExtractor:
@@ -159,6 +168,12 @@ class CandidateExtractor:
     min_support_area: second pass: smallest hull area of a further support plane (m^2).
     passes:           how many levels of support planes (1 = no second pass).
     filter_reach, filter_neighbours: the box outlier filter (None reach = no filter).
+    segmenter:        ``clusters``: the paper's Euclidean clusters are the objects;
+                      ``patches``: each cluster is split further into groups of convexly
+                      joined surface patches (:mod:`objcat.segment.patches`; organized
+                      clouds only, an unorganized cloud keeps its clusters).
+    grouper:          the :class:`PatchGrouper` (default parameters when None).
+    segmentation:     plane segmentation parameters of the patches (Kinect preset).
     seed:             RANSAC seed.
     """
 
@@ -171,7 +186,12 @@ class CandidateExtractor:
                  iterations: int = 300, max_angle: float = 60.0,
                  parallel_angle: float = 10.0, min_support_area: float = 0.1,
                  passes: int = 2, filter_reach: float | None = 2.0,
-                 filter_neighbours: int = 4, seed: int = 0):
+                 filter_neighbours: int = 4, segmenter: str = "patches",
+                 grouper: PatchGrouper | None = None,
+                 segmentation: SegmentationParams | None = None, seed: int = 0):
+        if segmenter not in SEGMENTERS:
+            raise InputError("segmenter", f"must be one of {', '.join(SEGMENTERS)}, "
+                                          f"got {segmenter!r}")
         for name in ("tolerance", "min_height", "max_height", "max_range", "max_gap",
                      "max_extent", "plane_threshold", "iterations", "max_angle",
                      "parallel_angle", "min_support_area", "passes"):
@@ -196,6 +216,9 @@ class CandidateExtractor:
         self.passes = passes
         self.filter_reach = filter_reach
         self.filter_neighbours = filter_neighbours
+        self.segmenter = segmenter
+        self.grouper = grouper
+        self.segmentation = segmentation
         self.seed = seed
 
     # ------------------------------------------------------------------ public
@@ -240,31 +263,43 @@ class CandidateExtractor:
         timings["support"] += _lap(clock)
 
         near = np.flatnonzero(np.einsum("ij,ij->i", points, points) < self.max_range**2)
-        work = [(main, near, 1)]
         timings["cluster"] = timings["filters"] = timings["second_pass"] = 0.0
-        found: list[tuple[np.ndarray, Plane]] = []
+        clock = time.perf_counter()
+        work = [(main, self._clusters_above(points, near, main), 1)]
+        timings["cluster"] += _lap(clock)
+        found: list[tuple[np.ndarray, Plane, np.ndarray | None]] = []  # (members, plane,
+        #   the cluster it was split from); first the hosts of nested supports
+        loose: list[tuple[np.ndarray, Plane]] = []  # clusters that may hold several objects
         while work:
-            plane, subset, level = work.pop(0)
-            clock = time.perf_counter()
-            clusters = self._clusters_above(points, subset, plane)
-            timings["cluster"] += _lap(clock)
+            plane, clusters, level = work.pop(0)
             for members in clusters:
                 clock = time.perf_counter()
                 nested = None
                 if level < self.passes:
                     nested = self._nested_support(points, members, index, plane,
                                                   len(supports), scene)
-                timings["second_pass"] += _lap(clock)
                 if nested is not None:
                     supports.append(nested)
-                    work.append((nested, members, level + 1))
+                    host, objects = self._host_and_objects(points, members, nested)
+                    found.append((host, plane, None))
+                    work.append((nested, objects, level + 1))
                 else:
-                    found.append((members, plane))
+                    loose.append((members, plane))
+                timings["second_pass"] += _lap(clock)
         clock = time.perf_counter()
-        for members, plane in found:
+        if self.segmenter == "patches" and grid is not None and loose:
+            found += self._split_by_patches(cloud, index, loose)
+        else:
+            found += [(members, plane, None) for members, plane in loose]
+        timings["patches"] = _lap(clock)
+        clock = time.perf_counter()
+        for members, plane, whole in found:
             pts = points[members]
             support = self._lowest_support(pts, plane, supports)
             cand = self._candidate(pts, index[members], support, grid)
+            if whole is not None and len(whole) > len(members):
+                cand = replace(cand, cluster_gap=float(
+                    (points[whole] @ support.normal + support.offset).min()))
             reason = self._rejection(cand)
             if reason is None:
                 candidates.append(cand)
@@ -285,6 +320,58 @@ class CandidateExtractor:
         order = np.argsort(labels, kind="stable")  # the -1 (too small) come first
         starts = np.searchsorted(labels[order], np.arange(count + 1))
         return [above[order[starts[k]:starts[k + 1]]] for k in range(count)]
+
+    def _host_and_objects(self, points: np.ndarray, members: np.ndarray, nested: Plane
+                          ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Split a cluster holding a nested support (a table, a chair seat) into its host
+        and the objects standing on that support.
+
+        Without the support plane's own points the cluster falls apart: the objects on
+        the top lie wholly above it, while every part of the host (legs, a chair's
+        backrest, which joins the rear legs) reaches below its level. The host keeps
+        the plane, its parts and the small bits above it; it is a candidate of its own,
+        standing on the parent support (the paper: candidates are not modified).
+        """
+        pts = points[members]
+        heights = pts @ nested.normal + nested.offset
+        floor = inlier_tolerance(pts, self.min_height, self.depth_noise)
+        off = np.flatnonzero(np.abs(heights) > floor)
+        labels = euclidean_clusters(pts[off], self.tolerance)
+        count = int(labels.max(initial=-1)) + 1
+        low = np.full(count, np.inf)
+        np.minimum.at(low, labels, heights[off])
+        size = np.bincount(labels, minlength=count)
+        objects = []
+        is_host = np.ones(len(members), dtype=bool)
+        for k in np.flatnonzero((low > 0) & (size >= self.min_points)):
+            part = off[labels == k]
+            high = heights[part] < self.max_height
+            objects.append(members[part[high]])
+            is_host[part] = False
+        return members[is_host], objects
+
+    def _split_by_patches(self, cloud: Cloud, index: np.ndarray,
+                          clusters: list[tuple[np.ndarray, Plane]]
+                          ) -> list[tuple[np.ndarray, Plane, np.ndarray]]:
+        """Each cluster split into its objects by patch grouping (organized clouds)."""
+        from objcat.segment.region_growing import segment_planes
+
+        h, w = cloud.shape
+        image = np.full(h * w, -1, dtype=np.int64)
+        for k, (members, _) in enumerate(clusters):
+            image[index[members]] = k
+        planes = segment_planes(cloud, self.segmentation or KINECT_PARAMS).labels
+        grouper = self.grouper or PatchGrouper()
+        groups = grouper.split(cloud.points, planes, image.reshape(h, w)).reshape(-1)
+        out = []
+        for members, plane in clusters:
+            ids = groups[index[members]]
+            order = np.argsort(ids, kind="stable")
+            cuts = np.flatnonzero(np.diff(ids[order])) + 1
+            for part in np.split(members[order], cuts):
+                if len(part) >= self.min_points:
+                    out.append((np.sort(part), plane, members))
+        return out
 
     def _nested_support(self, points: np.ndarray, members: np.ndarray, index: np.ndarray,
                         parent: Plane, number: int, scene: int | str) -> Plane | None:
@@ -349,7 +436,8 @@ class CandidateExtractor:
         """Why a cluster is not a candidate (None: it is one)."""
         if not self._over(cand.inside, cand.gap, cand.hull_gap):
             return "outside the support plane's hull"
-        if cand.gap > self.max_gap and (self.min_hidden_foot is None
+        gap = cand.gap if cand.cluster_gap is None else min(cand.gap, cand.cluster_gap)
+        if gap > self.max_gap and (self.min_hidden_foot is None
                                         or cand.hidden_foot < self.min_hidden_foot):
             return "not touching its support plane"
         if cand.box.size.max() > self.max_extent:

@@ -1,0 +1,56 @@
+"""Patch grouping (objcat.segment.patches) on real Kinect frames of mOSD learn."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from objcat.errors import InputError
+from objcat.io import read_cloud
+from objcat.scene.evaluate import evaluate_frame, ground_truth
+from objcat.scene.pipeline import ScenePipeline
+from objcat.segment.candidates import CandidateExtractor
+
+
+def _extracted(path, segmenter: str) -> tuple[int, int, int]:
+    """(objects, extracted at IoU >= 0.5, candidates) of one frame."""
+    cloud = read_cloud(path)
+    result = ScenePipeline(CandidateExtractor(segmenter=segmenter)).run(cloud)
+    score = evaluate_frame(result, ground_truth(cloud, path))
+    return (len(score.objects), sum(o[4] >= 0 for o in score.objects),
+            len(score.detections))
+
+
+def test_stacked_boxes_become_one_candidate_each(mosd_learn):
+    """learn17: a box lying on a bigger box. Euclidean clusters see one object; the
+    concave edge between the upper box's faces and the lower box's top splits them."""
+    path = mosd_learn / "learn17.pcd"
+    assert _extracted(path, "clusters")[1] < 2
+    objects, extracted, candidates = _extracted(path, "patches")
+    assert objects == extracted == candidates == 2
+
+
+def test_isolated_objects_are_not_split(mosd_learn):
+    """learn40 (mugs and a tin) and learn2 (boxes): convex and curved objects stay whole."""
+    for name in ("learn40.pcd", "learn2.pcd"):
+        objects, extracted, candidates = _extracted(mosd_learn / name, "patches")
+        assert objects == extracted == candidates
+
+
+def test_split_candidates_cover_the_cluster(mosd_learn):
+    """Splitting only redistributes a cluster's points: every point of the clusters'
+    candidates is in exactly one candidate of the patch segmenter."""
+    cloud = read_cloud(mosd_learn / "learn20.pcd")
+    whole = CandidateExtractor(segmenter="clusters").extract(cloud)
+    parts = CandidateExtractor(segmenter="patches").extract(cloud)
+    assert len(parts.candidates) > len(whole.candidates)
+    merged = np.concatenate([c.indices for c in parts.candidates])
+    assert len(np.unique(merged)) == len(merged)  # disjoint
+    before = np.concatenate([c.indices for c in whole.candidates])
+    assert np.isin(merged, before).all()
+    assert len(merged) >= 0.98 * len(before)
+
+
+def test_unknown_segmenter_is_an_input_error():
+    with pytest.raises(InputError, match="segmenter"):
+        CandidateExtractor(segmenter="lccp")
