@@ -181,7 +181,7 @@ class CandidateExtractor:
                  max_height: float = 2.0, max_range: float = 4.0, min_points: int = 200,
                  min_inside: float = 0.5, hull_margin: float = 0.01,
                  max_gap: float = 0.05, min_hidden_foot: float | None = 0.5,
-                 max_extent: float = 1.5, rehome_reach: float = 0.15,
+                 max_extent: float = 2.0, rehome_reach: float = 0.15,
                  plane_threshold: float = 0.01, depth_noise: float = 0.003,
                  iterations: int = 300, max_angle: float = 60.0,
                  parallel_angle: float = 10.0, min_support_area: float = 0.1,
@@ -272,8 +272,10 @@ class CandidateExtractor:
         loose: list[tuple[np.ndarray, Plane]] = []  # clusters that may hold several objects
         while work:
             plane, clusters, level = work.pop(0)
+            clock = time.perf_counter()
+            hosts: list[tuple[list[np.ndarray], Plane]] = []
+            rest: list[np.ndarray] = []
             for members in clusters:
-                clock = time.perf_counter()
                 nested = None
                 if level < self.passes:
                     nested = self._nested_support(points, members, index, plane,
@@ -281,11 +283,19 @@ class CandidateExtractor:
                 if nested is not None:
                     supports.append(nested)
                     host, objects = self._host_and_objects(points, members, nested)
-                    found.append((host, plane, None))
+                    hosts.append(([host], nested))
                     work.append((nested, objects, level + 1))
                 else:
+                    rest.append(members)
+            for members in rest:
+                under = next((parts for parts, top in hosts
+                              if self._under(points[members], top)), None)
+                if under is not None:
+                    under.append(members)  # a table's leg, seen apart from its top
+                else:
                     loose.append((members, plane))
-                timings["second_pass"] += _lap(clock)
+            found += [(np.concatenate(parts), plane, None) for parts, _ in hosts]
+            timings["second_pass"] += _lap(clock)
         clock = time.perf_counter()
         if self.segmenter == "patches" and grid is not None and loose:
             found += self._split_by_patches(cloud, index, loose)
@@ -350,6 +360,14 @@ class CandidateExtractor:
             is_host[part] = False
         return members[is_host], objects
 
+    def _under(self, pts: np.ndarray, top: Plane) -> bool:
+        """Whether a cluster lies wholly below a nested support and mostly under its
+        hull: a table's leg, cut off from the top by the top's edge."""
+        heights = pts @ top.normal + top.offset
+        if heights.max() > inlier_tolerance(pts[:1], self.min_height, self.depth_noise)[0]:
+            return False
+        return inside_fraction(pts, top.centroid, top.basis, top.hull, 0.0) >= self.min_inside
+
     def _split_by_patches(self, cloud: Cloud, index: np.ndarray,
                           clusters: list[tuple[np.ndarray, Plane]]
                           ) -> list[tuple[np.ndarray, Plane, np.ndarray]]:
@@ -386,6 +404,8 @@ class CandidateExtractor:
         if fit is None or fit.inliers.sum() < 2 * self.min_points:
             return None
         plane = support_plane(pts[fit.inliers], index[members[fit.inliers]], number, scene)
+        if plane.normal @ parent.normal < np.cos(np.radians(self.parallel_angle)):
+            return None  # the refit followed a wall the hypothesis cut through
         return plane if plane.area >= self.min_support_area else None
 
     def _lowest_support(self, pts: np.ndarray, found_on: Plane,
