@@ -409,3 +409,15 @@ def test_cli_scene_with_database(tmp_path, mosd_learn, tiny_db, capsys):
                                                         "bottle"}
     assert all(0 < d["score"] <= 1 for d in data["detections"])
     assert all("shape" in d["explanation"] for d in data["detections"])
+
+
+def test_extraction_by_class_counts_hits_per_ground_truth_class():
+    from objcat.scene.evaluate import FrameScore, extraction_by_class
+
+    frame = FrameScore("f", "home", [(2, "table", 900, 0.7, 0), (3, "mug", 50, 0.2, -1),
+                                     (4, "mug", 60, 0.8, 1), (5, "unknown", 9, 0.0, -1)],
+                       [("table", {}, 2, 0.7), ("mug", {}, 4, 0.8)])
+    rows = {r["class"]: r for r in extraction_by_class([frame])}
+    assert set(rows) == {"table", "mug"}
+    assert (rows["mug"]["objects"], rows["mug"]["extracted"]) == (2, 1)
+    assert rows["table"]["recall"] == 1.0

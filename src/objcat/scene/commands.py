@@ -24,6 +24,7 @@ from objcat.scene.evaluate import (
     MOSD_CLASS_MAP,
     classification_table,
     evaluate_frame,
+    extraction_by_class,
     extraction_table,
     ground_truth,
     plot_pr_curves,
@@ -182,6 +183,7 @@ def run_scene(args: argparse.Namespace) -> int:
         curves = pr_curves(frames)
         plot_pr_curves(curves, args.out / "pr_curves.png")
         summary["extraction"] = extraction_table(frames)
+        summary["extraction_by_class"] = extraction_by_class(frames)
         summary["classification"] = classification_table(frames)
         summary["average_precision"] = {c: v["average_precision"] for c, v in curves.items()}
         atomic_write_text(args.out / "evaluation.json", to_json(summary, indent=1) + "\n")
@@ -193,6 +195,9 @@ def run_scene(args: argparse.Namespace) -> int:
     if frames:
         print_table([tuple(r.values()) for r in summary["extraction"]],
                     list(summary["extraction"][0].keys()))
+        if summary["extraction_by_class"]:
+            print_table([tuple(r.values()) for r in summary["extraction_by_class"]],
+                        list(summary["extraction_by_class"][0].keys()))
         if summary["classification"]:
             print_table([tuple(r.values()) for r in summary["classification"]],
                         list(summary["classification"][0].keys()))

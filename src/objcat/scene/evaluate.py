@@ -168,6 +168,21 @@ def extraction_table(frames: Sequence[FrameScore]) -> list[dict]:
     return rows
 
 
+def extraction_by_class(frames: Sequence[FrameScore]) -> list[dict]:
+    """Per ground-truth class (simulated scenes name every object; mOSD's classes are its
+    categories' box/cylindric): objects, extracted at the IoU bar, recall."""
+    counts: dict[str, list[int]] = {}
+    for f in frames:
+        for _, cls, _, _, hit in f.objects:
+            if cls == UNKNOWN:
+                continue
+            entry = counts.setdefault(cls, [0, 0])
+            entry[0] += 1
+            entry[1] += int(hit >= 0)
+    return [{"class": c, "objects": n, "extracted": k, "recall": k / n if n else 0.0}
+            for c, (n, k) in sorted(counts.items())]
+
+
 def classification_table(frames: Sequence[FrameScore]) -> list[dict]:
     """Per ground-truth class: extracted objects and how many got their class right."""
     counts: dict[str, list[int]] = {}

@@ -28,7 +28,7 @@ from objcat.segment.clusters import (
 )
 from objcat.segment.filters import box_filter_mask
 from objcat.segment.params import KINECT_PARAMS, SegmentationParams
-from objcat.segment.patches import PatchGrouper
+from objcat.segment.patches import PatchGrouper, join_occluded
 from objcat.segment.support import (
     RobotGeometry,
     detect_support,
@@ -381,14 +381,22 @@ class CandidateExtractor:
         planes = segment_planes(cloud, self.segmentation or KINECT_PARAMS).labels
         grouper = self.grouper or PatchGrouper()
         groups = grouper.split(cloud.points, planes, image.reshape(h, w)).reshape(-1)
-        out = []
+        parts = []
         for members, plane in clusters:
             ids = groups[index[members]]
             order = np.argsort(ids, kind="stable")
             cuts = np.flatnonzero(np.diff(ids[order])) + 1
             for part in np.split(members[order], cuts):
                 if len(part) >= self.min_points:
-                    out.append((np.sort(part), plane, members))
+                    parts.append((np.sort(part), plane, members))
+        out = []
+        for group in join_occluded(cloud.points, planes, [index[p[0]] for p in parts]):
+            if len(group) == 1:
+                out.append(parts[group[0]])
+                continue
+            members = np.sort(np.concatenate([parts[k][0] for k in group]))
+            whole = np.unique(np.concatenate([parts[k][2] for k in group]))
+            out.append((members, parts[group[0]][1], whole))
         return out
 
     def _nested_support(self, points: np.ndarray, members: np.ndarray, index: np.ndarray,

@@ -263,3 +263,72 @@ def _compact(ids: np.ndarray) -> np.ndarray:
     out = np.full(flat.shape, NONE, dtype=np.int64)
     out[valid] = rank[inverse]
     return out.reshape(ids.shape)
+
+
+def join_occluded(grid: np.ndarray, plane_labels: np.ndarray, parts: list[np.ndarray],
+                  min_patch: int = 120, angle: float = 10.0, distance: float = 0.015,
+                  nearer: float = 0.02, min_nearer: float = 0.8) -> list[list[int]]:
+    """Groups of parts (flat pixel indices each) that are one object cut in two by an
+    occluder: two parts join when a planar patch of one and a planar patch of the other
+    lie on one plane (normals within ``angle`` degrees, each centroid within
+    ``distance`` of the other's plane) and the image line between the parts' centres
+    crosses, outside both parts, only pixels nearer to the sensor than both by
+    ``nearer`` metres (at least ``min_nearer`` of them, and at least one).
+
+    The box behind a bottle shows a left and a right part; no clustering can join
+    them (the bottle is between), but their front faces are one plane and what lies
+    between them is the bottle, in front.
+    """
+    h, w = plane_labels.shape
+    flat_pts = np.ascontiguousarray(grid, dtype=np.float64).reshape(-1, 3)
+    labels = plane_labels.reshape(-1)
+    owner = np.full(h * w, NONE, dtype=np.int64)
+    faces = []  # (part, centroid, normal) of each planar patch of each part
+    for k, idx in enumerate(parts):
+        owner[idx] = k
+        lab = labels[idx]
+        for plane in np.unique(lab[lab >= 0]):
+            members = idx[lab == plane]
+            if len(members) < min_patch:
+                continue
+            c, nrm = _patch_planes(flat_pts[members], np.zeros(len(members), np.int64), 1)
+            faces.append((k, c[0], nrm[0]))
+    centre = [np.divmod(idx, w) for idx in parts]
+    centre_px = [(float(np.mean(r)), float(np.mean(c))) for r, c in centre]
+    depth = [float(np.median(flat_pts[idx, 2])) for idx in parts]
+    cos_angle = np.cos(np.radians(angle))
+    links = set()
+    for i, (ka, ca, na) in enumerate(faces):
+        for kb, cb, nb in faces[i + 1:]:
+            if ka == kb or (min(ka, kb), max(ka, kb)) in links:
+                continue
+            if na @ nb < cos_angle or abs((cb - ca) @ na) > distance or abs(
+                    (ca - cb) @ nb) > distance:
+                continue
+            if _occluded_between(flat_pts, owner, w, centre_px[ka], centre_px[kb], ka, kb,
+                                 min(depth[ka], depth[kb]) - nearer, min_nearer):
+                links.add((min(ka, kb), max(ka, kb)))
+    root = _union(np.arange(len(parts)), np.array([a for a, _ in links], np.int64),
+                  np.array([b for _, b in links], np.int64))
+    groups: dict[int, list[int]] = {}
+    for k, r in enumerate(root):
+        groups.setdefault(int(r), []).append(k)
+    return list(groups.values())
+
+
+def _occluded_between(flat_pts: np.ndarray, owner: np.ndarray, w: int,
+                      a: tuple[float, float], b: tuple[float, float], ka: int, kb: int,
+                      limit: float, min_nearer: float) -> bool:
+    """Whether the pixels on the image line from ``a`` to ``b`` (row, column) outside
+    parts ``ka`` and ``kb`` are (mostly) nearer than ``limit`` in depth."""
+    steps = int(max(abs(a[0] - b[0]), abs(a[1] - b[1]))) + 1
+    rows = np.rint(np.linspace(a[0], b[0], steps)).astype(np.int64)
+    cols = np.rint(np.linspace(a[1], b[1], steps)).astype(np.int64)
+    idx = rows * w + cols
+    own = owner[idx]
+    between = idx[(own != ka) & (own != kb)]
+    z = flat_pts[between, 2]
+    z = z[np.isfinite(z)]
+    if len(z) == 0:
+        return False
+    return bool(np.mean(z < limit) >= min_nearer)
