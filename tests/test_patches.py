@@ -54,3 +54,28 @@ def test_split_candidates_cover_the_cluster(mosd_learn):
 def test_unknown_segmenter_is_an_input_error():
     with pytest.raises(InputError, match="segmenter"):
         CandidateExtractor(segmenter="lccp")
+
+
+def test_unorganized_cloud_keeps_its_clusters(mosd_learn):
+    """An unorganized cloud (no pixel grid, so no patches) still gets candidates: the
+    patch segmenter falls back to the Euclidean clusters."""
+    from objcat.cloud import Cloud
+
+    cloud = read_cloud(mosd_learn / "learn2.pcd")
+    flat = cloud.flat()
+    keep = np.isfinite(flat).all(axis=1)
+    unorganized = Cloud(points=flat[keep][::2].copy())
+    both = [CandidateExtractor(segmenter=s).extract(unorganized)
+            for s in ("patches", "clusters")]
+    assert len(both[0].candidates) == len(both[1].candidates) >= 1
+
+
+def test_frame_without_support_plane_has_no_candidates():
+    """A wall straight ahead (normals along the optical axis, none facing up) holds no
+    support plane: the extraction is empty, not an error."""
+    from objcat.cloud import Cloud
+
+    v, u = np.mgrid[0:240, 0:320].astype(np.float32)
+    points = np.stack([(u - 160) / 300, (v - 120) / 300, np.full_like(u, 1.5)], axis=-1)
+    found = CandidateExtractor().extract(Cloud(points=points))
+    assert found.supports == [] and found.candidates == []

@@ -125,7 +125,12 @@ def process(pipeline: ScenePipeline, path: Path, out: Path,
             robot: RobotGeometry | None) -> tuple[SceneResult, object]:
     """Run one frame and write its JSON and picture; returns (result, cloud)."""
     cloud = read_cloud(path)
-    result = pipeline.run(cloud, frame_robot(path, robot), scene=path.stem)
+    try:
+        result = pipeline.run(cloud, frame_robot(path, robot), scene=path.stem)
+    except InputError as exc:
+        if exc.source != "cloud":
+            raise
+        raise InputError(path, exc.problem) from None
     atomic_write_text(out / f"{path.stem}.json", to_json(result.to_dict()) + "\n")
     if cloud.is_organized or cloud.intrinsics is not None:
         save_png(render_scene(cloud, result), out / f"{path.stem}.png")
@@ -162,6 +167,8 @@ def run_scene(args: argparse.Namespace) -> int:
         else:
             print_table(detection_rows(result),
                         ["#", "class", "score", "points", "size (m)", "support", "why"])
+            if not result.supports:
+                print(f"{args.path}: no support plane found, so no object candidates")
             print(f"support planes: {len(result.supports)}; "
                   f"{result.timings_ms['total']:.0f} ms; wrote {args.out / args.path.stem}"
                   ".json and .png")
@@ -169,16 +176,19 @@ def run_scene(args: argparse.Namespace) -> int:
     files = sorted(p for p in args.path.iterdir() if p.suffix.lower() in CLOUD_SUFFIXES)
     if not files:
         raise InputError(args.path, "folder holds no cloud files (.pcd, .npz, .ply)")
-    frames, times, detections = [], [], 0
+    frames, times, detections, unsupported = [], [], 0, []
     for path in progress(files, "scene", total=len(files)):
         result, cloud = process(pipeline, path, args.out, robot)
         times.append(result.timings_ms["total"])
+        if not result.supports:
+            unsupported.append(path.name)
         detections += len(result.detections)
         truth = ground_truth(cloud, path)
         if truth is not None:
             frames.append(evaluate_frame(result, truth, path.stem))
     summary: dict = {"frames": len(files), "detections": detections,
-                     "median_ms": round(float(np.median(times)), 2), "out": str(args.out)}
+                     "median_ms": round(float(np.median(times)), 2), "out": str(args.out),
+                     "without_support_plane": unsupported}
     if frames:
         curves = pr_curves(frames)
         plot_pr_curves(curves, args.out / "pr_curves.png")
@@ -190,6 +200,9 @@ def run_scene(args: argparse.Namespace) -> int:
     if args.json:
         print_json(summary)
         return 0
+    if unsupported:
+        print(f"no support plane found (so no candidates) in {len(unsupported)} frames: "
+              + ", ".join(unsupported))
     print(f"{len(files)} frames, {detections} detections, median "
           f"{summary['median_ms']} ms per frame; results in {args.out}")
     if frames:

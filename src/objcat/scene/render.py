@@ -1,4 +1,5 @@
-"""The annotated picture of a frame: support planes tinted, candidates outlined and named.
+"""The annotated picture of a frame: support planes tinted, each candidate outlined in a
+colour of its own (two boxes stacked or touching stay apart) and named.
 
 Drawn on the camera image itself (the cloud's colours, or shaded depth without them) so
 that a reader sees what the robot saw; organized clouds map pixel for pixel, unorganized
@@ -22,8 +23,9 @@ from objcat.io.atomic import atomic_write_bytes
 from objcat.scene.pipeline import SceneResult
 
 SUPPORT_TINTS = [(40, 110, 255), (0, 200, 160), (250, 170, 0), (190, 80, 255)]
-CLASS_COLOURS = [(230, 25, 75), (60, 180, 75), (255, 225, 25), (245, 130, 48),
-                 (145, 30, 180), (70, 240, 240), (240, 50, 230), (210, 245, 60)]
+CANDIDATE_COLOURS = [(230, 25, 75), (60, 180, 75), (255, 225, 25), (245, 130, 48),
+                     (145, 30, 180), (70, 240, 240), (240, 50, 230), (210, 245, 60),
+                     (0, 130, 200), (250, 190, 212), (170, 110, 40), (255, 250, 200)]
 
 
 def _pixel_grid(cloud: Cloud) -> tuple[tuple[int, int], np.ndarray]:
@@ -92,11 +94,10 @@ def render_scene(cloud: Cloud, result: SceneResult, tint: float = 0.4) -> np.nda
     for cand, _ in result.rejected:
         edge = _outline(_mask(shape, pixel, cand.indices, close), 1)
         image[edge] = (150, 150, 150)
-    classes = sorted({d.label for d in result.detections})
     boxes = []
-    for det in result.detections:
+    for number, det in enumerate(result.detections):  # each candidate its own colour
         mask = _mask(shape, pixel, det.candidate.indices, close)
-        colour = CLASS_COLOURS[classes.index(det.label) % len(CLASS_COLOURS)]
+        colour = CANDIDATE_COLOURS[number % len(CANDIDATE_COLOURS)]
         grown = ndimage.binary_dilation(mask, iterations=1)
         image[_outline(grown, 1)] = (0, 0, 0)  # a dark rim keeps the outline visible
         image[_outline(mask, 2)] = colour

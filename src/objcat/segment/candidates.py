@@ -244,6 +244,11 @@ class CandidateExtractor:
         grid = cloud.points if cloud.is_organized else None
         points = cloud.flat()[index].astype(np.float64)
         if len(points) < self.min_points:
+            ahead = float(np.mean(cloud.flat()[cloud.valid.reshape(-1)][:, 2] > 0)
+                          ) if cloud.n_valid else 1.0
+            if ahead < 0.5:
+                raise InputError("cloud", "most points have z <= 0: not in the sensor's "
+                                          "optical frame (x right, y down, z forward)")
             raise InputError("cloud", f"only {len(points)} valid points after filtering")
         timings["filter"] = _lap(clock)
 
