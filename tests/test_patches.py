@@ -31,8 +31,8 @@ def test_stacked_boxes_become_one_candidate_each(mosd_learn):
 
 
 def test_isolated_objects_are_not_split(mosd_learn):
-    """learn40 (mugs and a tin) and learn2 (boxes): convex and curved objects stay whole."""
-    for name in ("learn40.pcd", "learn2.pcd"):
+    """learn40 (mugs and a tin) and learn4 (boxes): convex and curved objects stay whole."""
+    for name in ("learn40.pcd", "learn4.pcd"):
         objects, extracted, candidates = _extracted(mosd_learn / name, "patches")
         assert objects == extracted == candidates
 

@@ -21,6 +21,10 @@ the faces back together, and only where they belong together:
   lies above the lower box's top plane (in front of it), so the edge is concave and the
   two boxes stay apart. Patches of two objects that only touch in depth, not in the
   image, never meet here (the clustering has separated them already).
+* **Evidence.** A curved group (all its patches curved) is an object of its own only
+  when a concave edge separates it from another group; without one its patches merely
+  did not meet the others' (a pot's inside and outside across the rim). A group with
+  a face (a patch with only sharp edges) is kept apart (two boxes side by side).
 * **The rest.** Every other pixel of a cluster (edge bands, small patches, noise) goes to
   the group it is connected to in the image (multi-source flood fill, 3D steps below
   ``gap``), so the groups cover the cluster.
@@ -104,9 +108,20 @@ class PatchGrouper:
             convex = (curved[a] | curved[b]
                       | (np.maximum(a_in_b, b_in_a) <= self.concave_tol))
             root = _union(root, a[convex], b[convex])
+            cut = np.zeros(n, dtype=bool)  # groups with a concave edge to another group
+            cut[root[a[~convex]]] = cut[root[b[~convex]]] = True
+            faced = np.zeros(n, dtype=bool)  # groups holding a face (a patch not curved)
+            faced[root[~curved]] = True
+            cut |= faced  # boxes that merely touch are objects apart
+        else:
+            cut = np.ones(n, dtype=bool)
         seeds = np.where(patches >= 0, root[np.maximum(patches, 0)], NONE)
         sizes = np.bincount(seeds[seeds >= 0], minlength=n)
         seeds[(seeds >= 0) & (sizes[np.maximum(seeds, 0)] < self.min_group)] = NONE
+        # only a concave edge separates objects: a group that has none (its patches just
+        # did not meet the others', as a pot's inside and outside across its rim) is no
+        # object of its own and goes to the groups around it
+        seeds[(seeds >= 0) & ~cut[np.maximum(seeds, 0)]] = NONE
         groups = _flood(pts, seeds.astype(np.int64), clusters.astype(np.int64), self.gap)
         # pixels the flood did not reach (edge noise cut off by depth steps) go to the
         # largest group of their cluster, or form one when the cluster has no group
