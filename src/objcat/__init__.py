@@ -7,17 +7,18 @@ descriptor (Wohlkinger & Vincze 2010). See docs/ and ../shared/DESIGN.md.
 
 __version__ = "0.1.0"
 
-import os as _os  # noqa: E402
+# Importing objcat changes nothing in the process: the process-wide settings (numba's
+# threads, LLVM options, Dask's) are made by objcat.runtime.configure(), which the CLI,
+# the Dask workers, the tests and the benchmarks call.
 
-# numba tries TBB first and warns when the installed TBB is too old; OpenMP (libgomp,
-# installed by scripts/setup.sh) is as good for our kernels, and the fallback order stays.
-_os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
+from typing import TYPE_CHECKING  # noqa: E402
 
-from objcat.threads import limit_numba  # noqa: E402
-
-limit_numba()  # one thread per Dask worker process, as OMP_NUM_THREADS says (objcat.threads)
-
-from objcat.cloud import Cloud  # noqa: E402
 from objcat.errors import InputError, ObjcatError  # noqa: E402
+from objcat.lazy import lazy_exports  # noqa: E402
+
+if TYPE_CHECKING:
+    from objcat.cloud import Cloud
 
 __all__ = ["Cloud", "InputError", "ObjcatError", "__version__"]
+
+__getattr__, __dir__ = lazy_exports(__name__, {"Cloud": "objcat.cloud"})

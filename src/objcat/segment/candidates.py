@@ -376,26 +376,42 @@ class CandidateExtractor:
     def _split_by_patches(self, cloud: Cloud, index: np.ndarray,
                           clusters: list[tuple[np.ndarray, Plane]]
                           ) -> list[tuple[np.ndarray, Plane, np.ndarray]]:
-        """Each cluster split into its objects by patch grouping (organized clouds)."""
-        from objcat.segment.region_growing import segment_planes
+        """Each cluster split into its objects by patch grouping (organized clouds).
+
+        Planes are segmented only in the clusters' image bounding box (with a margin
+        wider than the normals' stencil): objects cover a small part of a frame.
+        """
+        from objcat.segment.region_growing import plane_labels
 
         h, w = cloud.shape
-        image = np.full(h * w, -1, dtype=np.int64)
+        pixels = np.concatenate([index[members] for members, _ in clusters])
+        rows, cols = np.divmod(pixels, w)
+        margin = 16
+        r0, r1 = max(int(rows.min()) - margin, 0), min(int(rows.max()) + margin + 1, h)
+        c0, c1 = max(int(cols.min()) - margin, 0), min(int(cols.max()) + margin + 1, w)
+        grid = np.ascontiguousarray(cloud.points[r0:r1, c0:c1])
+        cw = c1 - c0
+
+        def local(flat: np.ndarray) -> np.ndarray:
+            r, c = np.divmod(flat, w)
+            return (r - r0) * cw + (c - c0)
+
+        image = np.full(grid.shape[0] * cw, -1, dtype=np.int64)
         for k, (members, _) in enumerate(clusters):
-            image[index[members]] = k
-        planes = segment_planes(cloud, self.segmentation or KINECT_PARAMS).labels
+            image[local(index[members])] = k
+        planes = plane_labels(Cloud(points=grid), self.segmentation or KINECT_PARAMS)
         grouper = self.grouper or PatchGrouper()
-        groups = grouper.split(cloud.points, planes, image.reshape(h, w)).reshape(-1)
+        groups = grouper.split(grid, planes, image.reshape(grid.shape[:2])).reshape(-1)
         parts = []
         for members, plane in clusters:
-            ids = groups[index[members]]
+            ids = groups[local(index[members])]
             order = np.argsort(ids, kind="stable")
             cuts = np.flatnonzero(np.diff(ids[order])) + 1
             for part in np.split(members[order], cuts):
                 if len(part) >= self.min_points:
                     parts.append((np.sort(part), plane, members))
         out = []
-        for group in join_occluded(cloud.points, planes, [index[p[0]] for p in parts]):
+        for group in join_occluded(grid, planes, [local(index[p[0]]) for p in parts]):
             if len(group) == 1:
                 out.append(parts[group[0]])
                 continue

@@ -298,16 +298,16 @@ def join_occluded(grid: np.ndarray, plane_labels: np.ndarray, parts: list[np.nda
     flat_pts = np.ascontiguousarray(grid, dtype=np.float64).reshape(-1, 3)
     labels = plane_labels.reshape(-1)
     owner = np.full(h * w, NONE, dtype=np.int64)
-    faces = []  # (part, centroid, normal) of each planar patch of each part
     for k, idx in enumerate(parts):
         owner[idx] = k
-        lab = labels[idx]
-        for plane in np.unique(lab[lab >= 0]):
-            members = idx[lab == plane]
-            if len(members) < min_patch:
-                continue
-            c, nrm = _patch_planes(flat_pts[members], np.zeros(len(members), np.int64), 1)
-            faces.append((k, c[0], nrm[0]))
+    # one (part, plane) face per planar patch of each part, all fitted in one pass
+    pixels = np.flatnonzero((owner >= 0) & (labels >= 0))
+    key = owner[pixels] * (int(labels.max(initial=0)) + 1) + labels[pixels]
+    keys, face_of, counts = np.unique(key, return_inverse=True, return_counts=True)
+    centroid, normal = _patch_planes(flat_pts[pixels], face_of.astype(np.int64), len(keys))
+    big = np.flatnonzero(counts >= min_patch)
+    faces = [(int(keys[f] // (int(labels.max(initial=0)) + 1)), centroid[f], normal[f])
+             for f in big]
     centre = [np.divmod(idx, w) for idx in parts]
     centre_px = [(float(np.mean(r)), float(np.mean(c))) for r, c in centre]
     depth = [float(np.median(flat_pts[idx, 2])) for idx in parts]
