@@ -79,3 +79,14 @@ def test_frame_without_support_plane_has_no_candidates():
     points = np.stack([(u - 160) / 300, (v - 120) / 300, np.full_like(u, 1.5)], axis=-1)
     found = CandidateExtractor().extract(Cloud(points=points))
     assert found.supports == [] and found.candidates == []
+
+
+def test_cloud_behind_the_camera_is_one_clear_error():
+    """Points at z < 0 are not in the optical frame (z forward): the box filter keeps
+    none of them, and the error says why instead of 'no valid points'."""
+    from objcat.cloud import Cloud
+
+    v, u = np.mgrid[0:120, 0:160].astype(np.float32)
+    points = np.stack([(u - 80) / 150, (v - 60) / 150, np.full_like(u, -1.2)], axis=-1)
+    with pytest.raises(InputError, match="optical frame"):
+        CandidateExtractor().extract(Cloud(points=points))
