@@ -343,27 +343,50 @@ class CandidateExtractor:
 
         Without the support plane's own points the cluster falls apart: the objects on
         the top lie wholly above it, while every part of the host (legs, a chair's
-        backrest, which joins the rear legs) reaches below its level. The host keeps
+        backrest, which joins the rear legs) reaches below its level. A part above the
+        top that touches the parts below is the host's unless it stands mostly over
+        the top (a can by the table's edge touches the edge face). The host keeps
         the plane, its parts and the small bits above it; it is a candidate of its own,
         standing on the parent support (the paper: candidates are not modified).
         """
         pts = points[members]
         heights = pts @ nested.normal + nested.offset
         floor = inlier_tolerance(pts, self.min_height, self.depth_noise)
-        off = np.flatnonzero(np.abs(heights) > floor)
-        labels = euclidean_clusters(pts[off], self.tolerance)
-        count = int(labels.max(initial=-1)) + 1
-        low = np.full(count, np.inf)
-        np.minimum.at(low, labels, heights[off])
-        size = np.bincount(labels, minlength=count)
+        above = np.flatnonzero(heights > floor)
+        below = np.flatnonzero(heights < -floor)
         objects = []
         is_host = np.ones(len(members), dtype=bool)
-        for k in np.flatnonzero((low > 0) & (size >= self.min_points)):
-            part = off[labels == k]
+        # components above the top; one that reaches the host's parts below the top
+        # (a backrest joining the rear legs) belongs to the host, unless it stands
+        # mostly over the top (a can near the table's edge touches the edge face)
+        labels = euclidean_clusters(pts[above], self.tolerance)
+        joined = self._touches(pts[above], labels, pts[below])
+        for k in range(int(labels.max(initial=-1)) + 1):
+            part = above[labels == k]
+            if len(part) < self.min_points:
+                continue
+            if joined[k] and inside_fraction(pts[part], nested.centroid, nested.basis,
+                                             nested.hull, self.hull_margin) < self.min_inside:
+                continue
             high = heights[part] < self.max_height
             objects.append(members[part[high]])
             is_host[part] = False
         return members[is_host], objects
+
+    def _touches(self, upper: np.ndarray, labels: np.ndarray, lower: np.ndarray
+                 ) -> np.ndarray:
+        """Per label of ``upper``'s components: whether one of its points lies within
+        the clustering tolerance of a point of ``lower``."""
+        count = int(labels.max(initial=-1)) + 1
+        out = np.zeros(count, dtype=bool)
+        if count == 0 or len(lower) == 0:
+            return out
+        joint = euclidean_clusters(np.vstack([upper, lower]), self.tolerance)
+        lower_groups = np.unique(joint[len(upper):])
+        hit = np.isin(joint[:len(upper)], lower_groups)
+        valid = labels >= 0
+        np.logical_or.at(out, labels[valid], hit[valid])
+        return out
 
     def _under(self, pts: np.ndarray, top: Plane) -> bool:
         """Whether a cluster lies wholly below a nested support and mostly under its
