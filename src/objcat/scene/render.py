@@ -26,6 +26,7 @@ SUPPORT_TINTS = [(40, 110, 255), (0, 200, 160), (250, 170, 0), (190, 80, 255)]
 CANDIDATE_COLOURS = [(230, 25, 75), (60, 180, 75), (255, 225, 25), (245, 130, 48),
                      (145, 30, 180), (70, 240, 240), (240, 50, 230), (210, 245, 60),
                      (0, 130, 200), (250, 190, 212), (170, 110, 40), (255, 250, 200)]
+CLASS_COLOURS = CANDIDATE_COLOURS  # the same palette where a picture colours by class
 
 
 def _pixel_grid(cloud: Cloud) -> tuple[tuple[int, int], np.ndarray]:
