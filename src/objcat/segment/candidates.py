@@ -3,9 +3,12 @@
 The pass: find a support plane; cluster the points above it; keep the clusters inside
 its convex hull (region prior) that touch it (supported filter). Then the second pass:
 a cluster that itself contains a large plane parallel to the support (a table standing on
-the floor, a counter) turns that plane into a new support plane, and the pass repeats on
-the cluster's points above it. Each candidate remembers its support plane, whose frame
-also orients the candidate's bounding box (up = the plane normal).
+the floor, a counter) turns that plane into a new support plane; the objects lying wholly
+above it are the next pass's clusters, and the rest (the table itself) stays a candidate.
+With the ``patches`` segmenter every other cluster is split into objects by surface-patch
+grouping (:mod:`objcat.segment.patches`: stacked and touching objects part, an occluded
+object's pieces join). Each candidate remembers its support plane, whose frame also
+orients the candidate's bounding box (up = the plane normal).
 """
 
 from __future__ import annotations
