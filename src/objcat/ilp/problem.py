@@ -17,7 +17,7 @@ from pathlib import Path
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.prolog import ReadClause, parse_term, read_file
-from objcat.ilp.settings import Settings, coerce_setting
+from objcat.ilp.settings import IGNORED_SETTINGS, Settings, coerce_setting
 from objcat.ilp.terms import Struct, Var, conjuncts, format_term, indicator, is_ground, make_list
 
 
@@ -64,11 +64,6 @@ class Mode:
         return cls(head, recall, indicator(atom)[0], tuple(args))
 
 
-# settings ALEPH knows that do not change what this learner does
-IGNORED_SETTINGS = {"caching", "record", "recordfile", "thread", "depth", "openlist",
-                    "explore", "print", "check_useless", "proof_strategy", "lazy_on_cost",
-                    "refine", "portray_literals", "test_pos", "test_neg", "train_pos",
-                    "train_neg", "samplesize", "prune_defs", "check_redundant"}
 
 
 @dataclass
@@ -86,6 +81,8 @@ class Problem:
     settings: Settings = field(default_factory=Settings)
     determinations: Sequence[tuple[tuple[str, int], tuple[str, int]]] = ()
     source: str = "problem"
+    notes: Sequence[str] = ()
+    """Warnings for the user (ALEPH settings read but without effect here)."""
 
     def __post_init__(self):
         if not isinstance(self.background, KnowledgeBase):
@@ -97,6 +94,7 @@ class Problem:
         self.negatives = [_as_term(t, self.source) for t in self.negatives]
         self.modes = [m if isinstance(m, Mode) else parse_mode(m, self.source)
                       for m in self.modes]
+        self.background.depth = self.settings.depth
         self.validate()
 
     @property
@@ -183,15 +181,18 @@ class Problem:
         if not f.exists():
             raise InputError(f, "no such file (the positive examples)")
         kb = KnowledgeBase()
-        modes, dets, values = read_background(read_file(b), kb, str(b))
+        notes: list[str] = []
+        modes, dets, values = read_background(read_file(b), kb, str(b), notes)
         negatives = _examples(n) if n.exists() else []
         base = Settings().with_(str(b), **values)
         return cls(kb, _examples(f), negatives, modes, base.with_("options", **settings),
-                   dets, str(b))
+                   dets, str(b), notes)
 
 
-def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: str):
-    """Load a ``.b`` file's clauses into ``kb``; return (modes, determinations, settings)."""
+def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: str,
+                    notes: list[str] | None = None):
+    """Load a ``.b`` file's clauses into ``kb``; return (modes, determinations, settings).
+    ALEPH settings without effect here are named once each in ``notes``."""
     modes, dets, values = [], [], {}
     for clause in clauses:
         where = f"{source}:{clause.line}:{clause.col}"
@@ -210,9 +211,13 @@ def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: st
                 kb.declare(_pred_ind(spec, where))
         elif name == "set" and len(args) == 2:
             key, value = args
-            if key not in IGNORED_SETTINGS:
-                if key not in {fl.name for fl in fields(Settings)}:
-                    raise InputError(where, f"unknown setting {format_term(key)}")
+            if key in IGNORED_SETTINGS:
+                note = f"{where}: ALEPH setting {key} is read but has no effect in objcat"
+                if notes is not None and not any(f" setting {key} " in n for n in notes):
+                    notes.append(note)
+            elif key not in {fl.name for fl in fields(Settings)}:
+                raise InputError(where, f"unknown setting {format_term(key)}")
+            else:
                 values[key] = coerce_setting(key, value, where)
     return modes, dets, values
 

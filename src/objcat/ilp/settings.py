@@ -28,6 +28,15 @@ class Settings:
     evalfn: str = "coverage"
     search: str = "bf"
     verbosity: int = 1
+    depth: int = 10
+    searchtime: float = float("inf")
+    minscore: float = -1e10
+    explore: bool = False
+    caching: bool = False
+    openlist: float = float("inf")
+    samplesize: int = 0
+    good: bool = False
+    goodfile: str = ""
 
     def with_(self, source: str = "settings", **changes) -> Settings:
         known = {f.name: f.type for f in fields(self)}
@@ -45,9 +54,30 @@ class Settings:
         return {name: getattr(self, name) for name in SEARCH_PARAMS}
 
 
-#: The settings that steer the search: every ``Settings`` field but ``verbosity``; the
-#: estimators' parameters and the CLI's flags.
-SEARCH_PARAMS = tuple(f.name for f in fields(Settings) if f.name != "verbosity")
+#: The settings the estimators take as parameters (ALEPH's classic search settings; the
+#: others are set in files or on ``objcat learn``'s command line).
+SEARCH_PARAMS = ("i", "clauselength", "noise", "minpos", "minacc", "nodes", "evalfn",
+                 "search")
+
+BOOLEAN_SETTINGS = ("explore", "caching", "good")
+
+#: Every setting of ALEPH's manual (its ``set_def/6`` table, Aleph 5).
+ALEPH_SETTINGS = frozenset("""
+abduce best cache_clauselength caching check_redundant check_good check_useless classes
+clauselength_distribution clauselength clauses condition confidence construct_bottom depth
+evalfn explore good goodfile gsamplesize i interactive language lazy_negs
+lazy_on_contradiction lazy_on_cost lookahead m max_abducibles max_features minacc mingain
+minpos minposfrac minscore moves newvars nodes noise nreduce_bottom openlist
+optimise_clauses permute_bottom portray_examples portray_hypothesis portray_literals
+portray_search print prior proof_strategy prooftime prune_tree recordfile record refineop
+refine resample rls_type rulefile samplesize scs_percentile scs_prob scs_sample search
+searchstrat searchtime skolemvars splitvars stage store_bottom subsample subsamplesize
+temperature test_neg test_pos threads train_neg train_pos tree_type tries typeoverlap
+uniform_sample updateback verbosity version walk""".split())
+
+#: ALEPH's settings that do not change what this learner does: read, and each named in
+#: one warning (``Problem.notes``).
+IGNORED_SETTINGS = ALEPH_SETTINGS - {f.name for f in fields(Settings)}
 
 PRESETS: dict[str, Settings] = {
     "aleph": Settings(),
@@ -75,6 +105,33 @@ def preset(name: str) -> Settings:
 
 
 def coerce_setting(name: str, value, source: str):
+    if name in BOOLEAN_SETTINGS:
+        if isinstance(value, bool):
+            return value
+        if value not in ("true", "false"):
+            raise InputError(source, f"set({name}) must be true or false, got {value!r}")
+        return value == "true"
+    if name == "goodfile":
+        if not isinstance(value, str):
+            raise InputError(source, f"set(goodfile) must be a file name, got {value!r}")
+        return value
+    if name == "openlist":
+        if isinstance(value, int | float) and not isinstance(value, bool) and value >= 1e10:
+            return float("inf")
+        if value in ("inf", float("inf")):
+            return float("inf")
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise InputError(source, f"set(openlist) must be an integer >= 1 or inf, got "
+                             f"{value!r}")
+        return value
+    if name == "minscore":
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise InputError(source, f"set(minscore) must be a number, got {value!r}")
+        return float(value)
+    if name == "searchtime":
+        if not isinstance(value, int | float) or isinstance(value, bool) or value <= 0:
+            raise InputError(source, f"set(searchtime) must be a number > 0, got {value!r}")
+        return float(value)
     if name in ("evalfn", "search"):
         allowed = EVALFNS if name == "evalfn" else SEARCHES
         if value not in allowed:
@@ -88,7 +145,7 @@ def coerce_setting(name: str, value, source: str):
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
-              "verbosity": 0}[name]
+              "verbosity": 0, "depth": 1, "samplesize": 0}[name]
     if not isinstance(value, int) or isinstance(value, bool) or value < lowest:
         raise InputError(source, f"set({name}) must be an integer >= {lowest}, got {value!r}")
     return value

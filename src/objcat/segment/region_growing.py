@@ -430,6 +430,37 @@ def segment_planes(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS,
         raise InputError("params", f"expected SegmentationParams, got {type(params).__name__}")
     start = clock()
     points = cloud.points
+    labels, t_normals = _plane_labels(cloud, params, clock)
+    t_grow = clock()
+    planes = planes_from_labels(points, labels, scene)
+    if params.merge_angle_deg > 0:
+        merged = merge_coplanar(labels, planes, params)
+        if merged is not labels:
+            labels = merged
+            planes = planes_from_labels(points, labels, scene)
+    t_end = clock()
+    timings = {
+        "normals": (t_normals - start) * 1e3,
+        "region_growing": (t_grow - t_normals) * 1e3,
+        "attributes": (t_end - t_grow) * 1e3,
+        "total": (t_end - start) * 1e3,
+    }
+    return Segmentation(labels=labels, planes=planes, timings_ms=timings)
+
+
+def plane_labels(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS) -> np.ndarray:
+    """Only the label image of :func:`segment_planes` (region number per point, -1 where
+    none), without the planes' attributes (and before ``merge_angle_deg``'s coplanar
+    merge): what object segmentation needs of it."""
+    if not isinstance(cloud, Cloud):
+        raise InputError("cloud", f"expected a Cloud, got {type(cloud).__name__}")
+    return _plane_labels(cloud, params, time.perf_counter)[0]
+
+
+def _plane_labels(cloud: Cloud, params: SegmentationParams, clock: Callable[[], float]
+                  ) -> tuple[np.ndarray, float]:
+    """Region labels (cloud's leading shape) and the clock reading after the normals."""
+    points = cloud.points
     if cloud.is_organized:
         surfels, curvature = organized_surfels_and_curvature(
             points, params.normal_scale_per_m, params.normal_min_px, params.normal_max_px,
@@ -457,18 +488,4 @@ def segment_planes(cloud: Cloud, params: SegmentationParams = KINECT_PARAMS,
                 params.absorb_distance * params.distance_per_m2, params.absorb_px)
     height, width = cloud.shape if cloud.is_organized else (0, 0)
     labels = _renumbered(labels, sizes, height, width).reshape(cloud.shape)
-    t_grow = clock()
-    planes = planes_from_labels(points, labels, scene)
-    if params.merge_angle_deg > 0:
-        merged = merge_coplanar(labels, planes, params)
-        if merged is not labels:
-            labels = merged
-            planes = planes_from_labels(points, labels, scene)
-    t_end = clock()
-    timings = {
-        "normals": (t_normals - start) * 1e3,
-        "region_growing": (t_grow - t_normals) * 1e3,
-        "attributes": (t_end - t_grow) * 1e3,
-        "total": (t_end - start) * 1e3,
-    }
-    return Segmentation(labels=labels, planes=planes, timings_ms=timings)
+    return labels, t_normals
