@@ -299,3 +299,28 @@ def test_single_steps_of_a_staircase_become_step_examples(tmp_path):
         assert set(example.planes) < set(whole.planes) and not seen & set(example.planes)
         assert len({on_step[p] for p in example.planes}) == 1
         seen |= set(example.planes)
+
+
+def test_oracle_planes_are_the_simulator_parts(tmp_path):
+    from objcat.experiments.data import SimulationSpec, simulate_to
+    from objcat.relational.dataset import BuildOptions, analyse_scene_file, parts_path
+
+    spec = SimulationSpec(scenes=1, seed=5)
+    pcd = simulate_to(0, spec, tmp_path)
+    assert not parts_path(pcd).exists()
+    before = pcd.read_bytes()
+    assert simulate_to(0, spec, tmp_path, parts=True) == pcd
+    assert pcd.read_bytes() == before  # rendered again, identically, for the part ids
+    with np.load(parts_path(pcd)) as data:
+        parts = data["parts"].reshape(-1)
+    planes, facts, truth, _ = analyse_scene_file(str(pcd), 0, BuildOptions(planes="oracle"))
+    assert planes and len(facts.get("plane")) == len(planes)
+    for p in planes:
+        assert len(np.unique(parts[p.indices])) == 1 and p.count >= 150
+    keys = {int(parts[p.indices[0]]) for p in planes}
+    assert len(keys) == len(planes)
+    with pytest.raises(InputError, match="no simulator part ids"):
+        parts_path(pcd).unlink()
+        analyse_scene_file(str(pcd), 0, BuildOptions(planes="oracle"))
+    with pytest.raises(InputError, match="planes"):
+        BuildOptions(planes="perfect")

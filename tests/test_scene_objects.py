@@ -87,3 +87,31 @@ def test_generation_is_seeded():
     b = make_object("office_chair", np.random.default_rng(9))
     np.testing.assert_array_equal(a.mesh.vertices, b.mesh.vertices)
     assert a.params == b.params
+
+
+@pytest.mark.parametrize("name", ["staircase", "step", "wall", "box", "pitch_ramp",
+                                  "roll_ramp"])
+def test_nist_elements_keep_their_standard_sizes_and_vary(name):
+    from objcat.scenes.nist import NIST_CLASSES
+
+    rng = np.random.default_rng(8)
+    element = NIST_CLASSES[name]
+    objects = [make_object(name, rng, "nist") for _ in range(40)]
+    sizes = np.array([o.size for o in objects])
+    assert (sizes >= np.array(element.size_min) - 1e-9).all()
+    assert (sizes <= np.array(element.size_max) + 1e-9).all()
+    assert len({tuple(s.round(3)) for s in sizes}) >= 5  # at least 5 distinct instances
+    assert all(o.class_name == name for o in objects)
+
+
+def test_nist_stairs_are_about_45_degrees_and_steps_span_a_lane():
+    rng = np.random.default_rng(9)
+    for _ in range(20):
+        stairs = make_object("staircase", rng, "nist").params
+        assert 0.18 <= stairs["rise"] <= 0.23
+        assert 40 <= np.degrees(np.arctan2(stairs["rise"], stairs["run"])) <= 50.1
+        assert 1.15 <= make_object("step", rng, "nist").params["width"] <= 1.25
+        box = make_object("box", rng, "nist").size
+        assert box.max() <= 2 * box.min()
+    with pytest.raises(InputError, match="catalogue"):
+        make_object("step", rng, "ikea")

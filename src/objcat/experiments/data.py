@@ -31,6 +31,7 @@ from objcat.relational.dataset import (
     BuildOptions,
     analyse_scene_file,
     load_dataset,
+    parts_path,
     plane_owners,
     scene_examples,
     scene_files,
@@ -39,7 +40,15 @@ from objcat.relational.dataset import (
 from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import FactBase
 from objcat.relational.truth import NOT_A_CLASS, read_sidecar, sidecar_path
-from objcat.scenes.generate import ARENA, generate_scene, render_scene, scene_record, scene_rng
+from objcat.scenes.generate import (
+    ARENA,
+    CAMERAS,
+    SceneConfig,
+    generate_scene,
+    render_scene,
+    scene_record,
+    scene_rng,
+)
 from objcat.segment import KINECT_FAR_PARAMS
 from objcat.sensors.presets import get_sensor
 
@@ -70,6 +79,19 @@ class SimulationSpec:
     instances: int = 0
     sensor: str = "kinect"
     noise: bool = True
+    camera: str = "low"
+    """The camera mount (:data:`objcat.scenes.generate.CAMERAS`: ``low`` or ``mast``)."""
+    catalogue: str = "random"
+    """The floor objects' generators (``random`` or ``nist``, :mod:`objcat.scenes.nist`)."""
+
+    def config(self) -> SceneConfig:
+        """The scene family these scenes are drawn from."""
+        if self.camera not in CAMERAS:
+            raise InputError("camera", f"must be one of {', '.join(CAMERAS)}, got "
+                             f"{self.camera!r}")
+        return replace(ARENA, floor_classes=self.floor_classes, objects=self.objects,
+                       instances=self.instances, instance_seed=self.seed,
+                       catalogue=self.catalogue, **CAMERAS[self.camera])
 
     def to_dict(self) -> dict:
         return json.loads(to_json(asdict(self)))
@@ -157,19 +179,27 @@ def analyse_scene(item: tuple[str, int, str], options: BuildOptions,
                      tuple(descriptors))
 
 
-def simulate_to(index: int, spec: SimulationSpec, folder: Path) -> Path:
-    """Scene ``index`` of the spec's run as PCD + sidecar (kept if already there)."""
+def simulate_to(index: int, spec: SimulationSpec, folder: Path, parts: bool = False) -> Path:
+    """Scene ``index`` of the spec's run as PCD + sidecar (kept if already there); with
+    ``parts`` also the simulator's per-pixel surface part ids (``.parts.npz``, for oracle
+    planes; the scene is rendered again, identically, when only they are missing)."""
     stem = folder / f"scene_{index:04d}"
     pcd = stem.with_suffix(".pcd")
-    if pcd.is_file() and stem.with_suffix(".json").is_file():
+    if pcd.is_file() and stem.with_suffix(".json").is_file() and (
+            not parts or parts_path(pcd).is_file()):
         return pcd
     sensor = get_sensor(spec.sensor)
-    config = replace(ARENA, floor_classes=spec.floor_classes, objects=spec.objects,
-                     instances=spec.instances, instance_seed=spec.seed)
+    config = spec.config()
     rng = scene_rng(spec.seed, index)
     scene = generate_scene(config, sensor, rng)
     rendering = render_scene(scene, sensor, int(rng.integers(2**31)), spec.noise)
     record = scene_record(scene, rendering, sensor, index, spec.seed, spec.noise)
+    if parts:
+        ids = np.where(rendering.object_id >= 0,
+                       rendering.object_id * 1000 + rendering.part_id, -1).astype(np.int32)
+        tmp = stem.with_name(stem.name + ".parts.tmp.npz")
+        np.savez_compressed(tmp, parts=ids)
+        os.replace(tmp, parts_path(pcd))
     atomic_write_text(stem.with_suffix(".json"), to_json(record, indent=1) + "\n")
     write_pcd(rendering.cloud.with_(normals=None), pcd)
     return pcd
@@ -177,7 +207,7 @@ def simulate_to(index: int, spec: SimulationSpec, folder: Path) -> Path:
 
 def _simulated_scene(index: int, spec: SimulationSpec, folder: Path,
                      options: BuildOptions) -> SceneData:
-    path = simulate_to(index, spec, folder)
+    path = simulate_to(index, spec, folder, options.planes == "oracle")
     return analyse_scene((str(path), index, path.stem), options, spec.class_map,
                          _kept(spec))
 

@@ -49,6 +49,7 @@ from objcat.ilp import Theory
 from objcat.io.atomic import atomic_write_text
 from objcat.parallel import Executor
 from objcat.relational.dataset import BuildOptions
+from objcat.relational.params import GRIDS, DescriptionParams
 
 PAPER = {"no noise": (97.61, 96.09, 91.36), "noise 10": (97.25, 91.12, 94.09)}
 """Mean accuracy, precision, recall of the paper's Tables 1 and 2 (real arena data)."""
@@ -449,9 +450,83 @@ def mosd(ctx: Context) -> Outcome:
     return Outcome(report, {"examples": len(labels), "scenes": len(files), **results})
 
 
+@dataclass(frozen=True)
+class Row:
+    """One row of the loss decomposition: changes to the scenes (SimulationSpec fields),
+    the description (DescriptionParams fields), the plane source and the learner."""
+
+    name: str
+    scenes: dict = field(default_factory=dict)
+    description: dict = field(default_factory=dict)
+    planes: str = "segmented"
+    settings: dict = field(default_factory=dict)
+
+
+BEFORE = Row("before (issue 19's starting point)",
+             {"camera": "low", "catalogue": "random"},
+             {"frame": "sensor", "top_view": "ours", **GRIDS["30"]})
+"""The pipeline the decomposition starts from, written out so that the rows stay the
+same when the defaults move."""
+
+DECOMPOSITION = (
+    BEFORE,
+    Row("oracle planes (simulator parts)", planes="oracle"),
+    Row("gravity frame", description={"frame": "gravity"}),
+    Row("mast camera (pitch 20-60), sensor frame", {"camera": "mast"}),
+    Row("mast camera, gravity frame", {"camera": "mast"}, {"frame": "gravity"}),
+    Row("paper bin grid (22.5 degrees)", description=GRIDS["22.5"]),
+    Row("NIST arena elements", {"catalogue": "nist"}),
+    Row("paper top-view axes", description={"top_view": "paper"}),
+    Row("learner: clauselength 8, nodes 5000", settings={"clauselength": 8, "nodes": 5000}),
+)
+"""Each row changes one thing (the mast row two: its frame is the question) against
+BEFORE, on the same seed; ``decompose`` adds the row of today's defaults."""
+
+
+def _row_options(row: Row) -> tuple[dict, BuildOptions, dict]:
+    spec = {**BEFORE.scenes, **row.scenes}
+    description = DescriptionParams(**{**BEFORE.description, **row.description})
+    return spec, replace(ARENA_BUILD, description=description, planes=row.planes), \
+        dict(row.settings)
+
+
+def decompose(ctx: Context) -> Outcome:
+    """Issue 19's loss decomposition: noise-0 CV of the five classes, one change per row
+    against the starting pipeline, then today's defaults; the same scenes and folds."""
+    rows = list(DECOMPOSITION) + [Row("today's defaults (the helpful rows together)")]
+    report = Report("Decomposition of the loss against the paper (no noise)")
+    table, results = [], {}
+    for row in rows:
+        if row.name.startswith("today"):
+            ds = ctx.arena()
+            settings = {}
+        else:
+            spec, options, settings = _row_options(row)
+            ds = ctx.arena(options, **spec)
+        ds = ds.select(PAPER_CLASSES)
+        labels = _labels(ds)
+        problems = make_problems(ds.facts, plane_sets(ds), labels, {"noise": 0, **settings})
+        cv = ctx.crossval(problems, _evaluable(ds, labels, ctx.size.folds),
+                          ds.groups("scene"))
+        mean = cv.mean
+        per_class = "; ".join(f"{c} {100 * s.precision:.0f}/{100 * s.recall:.0f}/"
+                              f"{s.rules:.0f}" for c, s in cv.classes.items())
+        table.append([row.name, len(labels), *(100 * mean[k] for k in
+                                               ("accuracy", "precision", "recall")),
+                      per_class])
+        results[row.name] = {"examples": len(labels), **cv.to_dict()}
+    report.text(f"Seed {ctx.seed}, {ctx.size.scenes} arena scenes, {ctx.size.folds} "
+                "scene-grouped folds, noise 0. Per class: precision / recall / general "
+                "rules per theory.")
+    report.table(table, ["row", "examples", "accuracy", "precision", "recall",
+                         "per class P/R/rules"])
+    return Outcome(report, results)
+
+
 EXPERIMENTS: dict[str, Callable[[Context], Outcome]] = {
     "noise": noise, "background": background, "ablation": ablation,
-    "robustness": robustness, "nonrelational": nonrelational, "mosd": mosd}
+    "robustness": robustness, "nonrelational": nonrelational, "mosd": mosd,
+    "decompose": decompose}
 
 
 def run_experiment(name: str, out: str | os.PathLike[str], size: str = "small", seed: int = 0,

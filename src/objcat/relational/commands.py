@@ -96,7 +96,7 @@ def run_describe(args: argparse.Namespace) -> int:
     params = description_params(args.params)
     cloud = read_cloud(args.file)
     planes = segment_planes(cloud, PRESETS[args.preset], scene=args.scene).planes
-    facts = describe(planes, params)
+    facts = describe(planes, params, cloud.pose)
     if args.json:
         print_json({"file": str(args.file), "planes": len(planes), "facts": facts.to_json()})
     elif args.prolog:

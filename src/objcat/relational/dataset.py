@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from objcat.errors import InputError
-from objcat.geometry.plane import Plane
+from objcat.geometry.plane import Plane, plane_from_points
 from objcat.io.atomic import atomic_write_text
 from objcat.io.clouds import read_cloud
 from objcat.parallel import Executor
@@ -42,6 +42,36 @@ from objcat.segment import KINECT_PARAMS, SegmentationParams, segment_planes
 
 EXAMPLES_FILE = "examples.json"
 FACTS_FILE = "facts.pl"
+PARTS_SUFFIX = ".parts.npz"
+PLANE_SOURCES = ("segmented", "oracle")
+
+
+def parts_path(path: str | os.PathLike[str]) -> Path:
+    """The simulator's per-pixel surface part file of a scene (``scene.parts.npz``)."""
+    path = Path(path)
+    return path.with_name(path.stem + PARTS_SUFFIX)
+
+
+def oracle_planes(cloud, path: str | os.PathLike[str], min_points: int,
+                  scene: int | str = 0) -> list[Plane]:
+    """One plane per simulated surface part with at least ``min_points`` measured points
+    (part ids from the scene's ``.parts.npz``: object id * 1000 + part, -1 for none)."""
+    file = parts_path(path)
+    try:
+        with np.load(file) as data:
+            parts = np.asarray(data["parts"]).reshape(-1)
+    except (OSError, KeyError, ValueError) as exc:
+        raise InputError(file, f"no simulator part ids for oracle planes ({exc})") from None
+    points = np.asarray(cloud.points, dtype=np.float64).reshape(-1, 3)
+    if len(parts) != len(points):
+        raise InputError(file, f"{len(parts)} part ids for {len(points)} points")
+    valid = np.isfinite(points).all(axis=1) & (parts >= 0)
+    planes = []
+    for key in np.unique(parts[valid]):
+        indices = np.flatnonzero(valid & (parts == key))
+        if len(indices) >= min_points:
+            planes.append(plane_from_points(points[indices], indices, len(planes), scene))
+    return planes
 
 
 @dataclass(frozen=True)
@@ -55,10 +85,17 @@ class BuildOptions:
     step_class: str | None = None
     support_examples: bool = False
     skip_classes: tuple[str, ...] = NOT_A_CLASS
+    planes: str = "segmented"
+    """``segmented``: the planes the region growing finds; ``oracle``: every surface part
+    of the simulator (``<scene>.parts.npz`` beside the scene file) fitted as one plane,
+    the perfect segmentation, to measure what the description and learner reach."""
 
     def __post_init__(self) -> None:
         if self.min_steps < 1:
             raise InputError("min_steps", f"must be >= 1, got {self.min_steps}")
+        if self.planes not in PLANE_SOURCES:
+            raise InputError("planes", f"must be one of {', '.join(PLANE_SOURCES)}, got "
+                             f"{self.planes!r}")
 
 
 @dataclass(frozen=True)
@@ -146,9 +183,12 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
     cloud = read_cloud(path)
     truth = scene_truth(cloud, path)
     start = time.perf_counter()
-    planes = segment_planes(cloud, options.segmentation, scene=number).planes
+    if options.planes == "oracle":
+        planes = oracle_planes(cloud, path, options.segmentation.min_region_size, number)
+    else:
+        planes = segment_planes(cloud, options.segmentation, scene=number).planes
     middle = time.perf_counter()
-    facts = describe(planes, options.description)
+    facts = describe(planes, options.description, cloud.pose)
     end = time.perf_counter()
     return planes, facts, truth, (1000 * (middle - start), 1000 * (end - middle))
 

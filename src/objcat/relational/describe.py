@@ -9,9 +9,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from objcat.geometry.plane import Plane
 from objcat.relational.facts import FactBase
 from objcat.relational.features import PLANE_PREDICATES, plane_facts
+from objcat.relational.frame import in_frame
 from objcat.relational.params import DescriptionParams
 from objcat.relational.relations import pair_facts
 
@@ -21,12 +24,16 @@ ARITY = {**dict.fromkeys(PLANE_PREDICATES[1:], 2), "plane": 1,
          **dict.fromkeys(PAIR_PREDICATES, 3)}
 
 
-def describe(planes: Sequence[Plane], params: DescriptionParams | None = None) -> FactBase:
-    """All facts about ``planes`` (one scene; ids must be distinct)."""
+def describe(planes: Sequence[Plane], params: DescriptionParams | None = None,
+             pose: np.ndarray | None = None) -> FactBase:
+    """All facts about ``planes`` (one scene; ids must be distinct), measured in
+    ``params.frame``; ``pose`` is the cloud's sensor-to-world pose (``Cloud.pose``), which
+    the gravity frame takes up from."""
     params = params or DescriptionParams()
     ids = [p.id for p in planes]
     if len(set(ids)) != len(ids):
         raise ValueError("plane ids must be distinct within a description")
+    planes = in_frame(planes, params.frame, pose)
     return FactBase(plane_facts(planes, params) + pair_facts(planes, params))
 
 

@@ -6,7 +6,9 @@ ratios below 1 written as the negative of their inverse; angles between normals 
 around fixed centres with +-15 degrees. Where the paper is silent the choice is ours and
 is marked "(ours)" below and in docs/relational.md.
 
-Coordinates are the sensor's optical frame: x right, y down, z forward, metres.
+Coordinates are the sensor's optical frame (x right, y down, z forward, metres), or with
+``frame="gravity"`` the same axes with the sensor's pitch and roll undone
+(:mod:`objcat.relational.frame`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,19 @@ from objcat.errors import InputError, check_positive
 def _grid(start: float, stop: float, step: float) -> tuple[float, ...]:
     n = int(round((stop - start) / step))
     return tuple(round(start + i * step, 6) for i in range(n + 1))
+
+
+GRIDS = {
+    "30": {"theta_centres": _grid(-150.0, 180.0, 30.0), "phi_centres": _grid(0.0, 180.0, 30.0),
+           "angle_centres": _grid(0.0, 180.0, 30.0)},
+    "22.5": {"theta_centres": _grid(-157.5, 180.0, 22.5),
+             "phi_centres": _grid(0.0, 180.0, 22.5), "angle_centres": _grid(0.0, 180.0, 22.5)},
+}
+"""Bin grids of normals and angles (DescriptionParams changes, each with +-15 degrees):
+``30``, centres every 30 degrees (ours); ``22.5``, every 22.5 degrees, the grid the
+paper's rules come from (its bins 45, 112, 135 and -135)."""
+TOP_VIEWS = ("ours", "paper")
+FRAMES = ("sensor", "gravity")
 
 
 @dataclass(frozen=True)
@@ -61,6 +76,14 @@ class DescriptionParams:
         (ours) slack in metres of the bounding-rectangle comparisons behind the
         directional relations (how far a rectangle may overlap its neighbour's edge and
         still be north of it, how far apart two rectangles may be and still touch).
+    frame:
+        ``sensor`` (the paper's): normals and extents in the optical frame; ``gravity``:
+        the same axes with pitch and roll undone, y straight down (up from the cloud's
+        sensor pose, else from the floor plane; :mod:`objcat.relational.frame`).
+    top_view:
+        axes of the top view ``dr_xz``: ``ours``, east = +x and north = +z (away from
+        the sensor); ``paper``, the paper's, north = +x and east = +z, so that printed
+        rules read like the paper's (the relations are the same up to renaming).
     """
 
     ratio_centres: tuple[float, ...] = _grid(1.0, 10.5, 0.5)
@@ -76,10 +99,18 @@ class DescriptionParams:
     size_tolerance: float = 0.25
     adjacency_gap: float = 0.05
     dr_tolerance: float = 0.02
+    frame: str = "sensor"
+    top_view: str = "ours"
 
     def __post_init__(self) -> None:
+        for name, allowed in (("frame", FRAMES), ("top_view", TOP_VIEWS)):
+            if getattr(self, name) not in allowed:
+                raise InputError(name, f"must be one of {', '.join(allowed)}, got "
+                                 f"{getattr(self, name)!r}")
         for f in fields(self):
             value = getattr(self, f.name)
+            if isinstance(value, str):
+                continue
             if isinstance(value, tuple):
                 if f.name == "size_centres" and not value:
                     continue  # optional predicate, off

@@ -4,7 +4,8 @@
 falls in a bin. ``dr_xy`` (front view) and ``dr_xz`` (top view) are written for ordered
 pairs of adjacent planes and compare the planes' bounding rectangles in that view;
 ``dr_v(A, B, R)`` reads "A is R of B". The views, in the optical frame (x right, y down,
-z forward):
+z forward; with ``top_view="paper"`` the top view takes the paper's axes instead, north =
++x and east = +z):
 
 =========  ==================  ==================  ===============================
 view       east (+)            north (+)           looking
@@ -39,6 +40,8 @@ from objcat.relational.params import DescriptionParams
 
 DIRECTIONS = ("north", "south", "east", "west", "connected", "covers", "is_covered")
 VIEWS = {"dr_xy": ((0, 1.0), (1, -1.0)), "dr_xz": ((0, 1.0), (2, 1.0))}  # (axis, sign) e, n
+PAPER_TOP_VIEW = ((2, 1.0), (0, 1.0))
+"""The paper's top view: X north-south (north = +x), Z east-west (east = +z)."""
 
 
 def normal_angles(normals: np.ndarray) -> np.ndarray:
@@ -55,10 +58,12 @@ def adjacency(lo: np.ndarray, hi: np.ndarray, gap: float) -> np.ndarray:
     return near
 
 
-def view_rectangles(lo: np.ndarray, hi: np.ndarray, view: str) -> tuple[np.ndarray, ...]:
+def view_rectangles(lo: np.ndarray, hi: np.ndarray, view: str, top_view: str = "ours"
+                    ) -> tuple[np.ndarray, ...]:
     """(e_min, e_max, n_min, n_max), each (N,), of the planes' rectangles in a view."""
     out = []
-    for axis, sign in VIEWS[view]:
+    axes = PAPER_TOP_VIEW if view == "dr_xz" and top_view == "paper" else VIEWS[view]
+    for axis, sign in axes:
         a, b = sign * lo[:, axis], sign * hi[:, axis]
         out += [np.minimum(a, b), np.maximum(a, b)]
     return tuple(out)
@@ -80,9 +85,9 @@ def _meets(lo: np.ndarray, hi: np.ndarray, t: float) -> np.ndarray:
 
 
 def directional_relations(lo: np.ndarray, hi: np.ndarray, view: str,
-                          t: float) -> dict[str, np.ndarray]:
+                          t: float, top_view: str = "ours") -> dict[str, np.ndarray]:
     """Per relation name an (N, N) bool matrix, [i, j] meaning "i is R of j"."""
-    e_lo, e_hi, n_lo, n_hi = view_rectangles(lo, hi, view)
+    e_lo, e_hi, n_lo, n_hi = view_rectangles(lo, hi, view, top_view)
     north, east = _before(n_lo, n_hi, t), _before(e_lo, e_hi, t)
     contains = _inside(e_lo, e_hi, t) & _inside(n_lo, n_hi, t)
     covers = contains & ~contains.T
@@ -109,7 +114,8 @@ def pair_facts(planes: Sequence[Plane], params: DescriptionParams) -> list[Fact]
              if label is not None]
     near = adjacency(lo, hi, params.adjacency_gap)
     for view in VIEWS:
-        relations = directional_relations(lo, hi, view, params.dr_tolerance)
+        relations = directional_relations(lo, hi, view, params.dr_tolerance,
+                                          params.top_view)
         held = np.stack([relations[name] & near for name in DIRECTIONS], axis=-1)
         a, b, r = np.nonzero(held)  # ordered by pair, then relation
         facts += [Fact(view, (ids[x], ids[y], DIRECTIONS[k]))

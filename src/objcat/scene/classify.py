@@ -159,7 +159,7 @@ class RulesClassifier:
             kb = KnowledgeBase()
             for key in ARITY.items():
                 kb.declare(key)  # a predicate without facts in this frame fails, no error
-            for fact in describe_planes(planes, self.description):
+            for fact in describe_planes(planes, self.description, cloud.pose):
                 kb.add_fact(Struct(fact.pred, fact.args) if fact.args else fact.pred)
             for theory in self.theories.values():  # one class's rules may use another's
                 theory.add_to(kb)

@@ -68,6 +68,14 @@ class SceneConfig:
     class (the same object seen in many scenes, recorded as ``params["instance"]``), for
     leave-one-instance-out evaluation; 0: every object is new."""
     instance_seed: int = 0
+    catalogue: str = "random"
+    """Which generators make the floor objects: ``random`` (the wide ranges of
+    :mod:`objcat.scenes.arena`) or ``nist`` (the NIST arena's standard elements,
+    :mod:`objcat.scenes.nist`)."""
+    aim: bool = False
+    """True: the camera's tilt is chosen to look at the floor objects, as a robot with
+    its sensor on a mast or arm does: the angle down to one floor object (drawn at random),
+    +-8 degrees, clipped to ``tilt_deg``. False: drawn from ``tilt_deg``."""
 
 
 ARENA = SceneConfig(
@@ -81,6 +89,12 @@ HOME = SceneConfig(
     objects=(1, 3), distance=(1.0, 3.5), camera_height=(0.8, 1.5), tilt_deg=(15.0, 40.0),
     tables=(1, 2), table_distance=(1.0, 2.2), tabletop_objects=(2, 5),
     tabletop_classes=("mug", "cup", "bowl", "plate", "bottle", "can", "cereal_box", "ball"))
+CAMERAS = {"low": {}, "mast": {"camera_height": (0.7, 1.5), "tilt_deg": (20.0, 60.0),
+                               "aim": True, "distance": (0.5, 4.0)}}
+"""Camera mounts of the arena scenes (SceneConfig changes): ``low``, the sensor 0.3-0.8 m
+up and pitched 0-20 degrees (the default ``ARENA``); ``mast``, the sensor on a rescue
+robot's mast or arm, 0.7-1.5 m up, pitched 20-60 degrees down towards the objects, which
+stand 0.5-4 m away."""
 CONFIGS = {"arena": ARENA, "home": HOME}
 
 _MARGIN = 0.08  # free space kept around every footprint (m)
@@ -240,10 +254,10 @@ def floor_object(config: SceneConfig, rng: np.random.Generator) -> SceneObject:
     """A floor object of a random class: new, or one of the class's fixed instances."""
     name = str(rng.choice(config.floor_classes))
     if not config.instances:
-        return make_object(name, rng)
+        return make_object(name, rng, config.catalogue)
     k = int(rng.integers(config.instances))
     obj = make_object(name, np.random.default_rng(
-        [config.instance_seed, zlib.crc32(name.encode()), k]))
+        [config.instance_seed, zlib.crc32(name.encode()), k]), config.catalogue)
     return replace(obj, params={**obj.params, "instance": f"{name}/{k}"})
 
 
@@ -291,6 +305,12 @@ def generate_scene(config: SceneConfig, sensor: SensorModel,
               "tilt_deg": _uniform(rng, config.tilt_deg),
               "roll_deg": _uniform(rng, config.roll_deg)}
     tables = [p for p in placed if p.obj.class_name == "table"]
+    objects = [float(np.linalg.norm(p.pose[:2, 3])) for p in placed
+               if p.obj.class_name != "clutter"]
+    if config.aim and objects:  # look down at one object, as a mast-mounted sensor does
+        target = objects[int(rng.integers(len(objects)))]
+        aim = math.degrees(math.atan2(camera["height"], target))
+        camera["tilt_deg"] = float(np.clip(aim + rng.uniform(-8.0, 8.0), *config.tilt_deg))
     if tables:  # look at the first table's top, as a robot looking for objects would
         top = tables[0]
         aim = math.degrees(math.atan2(camera["height"] - top.obj.size[2],

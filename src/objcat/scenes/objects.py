@@ -12,6 +12,7 @@ import numpy as np
 
 from objcat.errors import InputError
 from objcat.scenes import arena, home  # noqa: F401  (registers the classes)
+from objcat.scenes.nist import CATALOGUES, NIST_CLASSES
 from objcat.scenes.registry import OBJECT_CLASSES, ObjectClass, SceneObject
 
 __all__ = ["OBJECT_CLASSES", "ObjectClass", "SceneObject", "class_size_ranges",
@@ -26,8 +27,16 @@ def get_class(class_name: str) -> ObjectClass:
                          f"{', '.join(sorted(OBJECT_CLASSES))})") from None
 
 
-def make_object(class_name: str, rng: np.random.Generator) -> SceneObject:
-    """A new instance of ``class_name`` with dimensions drawn from ``rng``."""
+def make_object(class_name: str, rng: np.random.Generator,
+                catalogue: str = "random") -> SceneObject:
+    """A new instance of ``class_name`` with dimensions drawn from ``rng``; with
+    ``catalogue="nist"`` the arena classes are the NIST arena's standard elements
+    (:mod:`objcat.scenes.nist`), the others as always."""
+    if catalogue not in CATALOGUES:
+        raise InputError("catalogue", f"must be one of {', '.join(CATALOGUES)}, "
+                         f"got {catalogue!r}")
+    if catalogue == "nist" and class_name in NIST_CLASSES:
+        return NIST_CLASSES[class_name](rng)
     return get_class(class_name)(rng)
 
 
