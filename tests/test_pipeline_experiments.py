@@ -77,6 +77,22 @@ def test_dataset_from_scenes_is_labelled_and_cached(arena, cache):
     assert again.examples == arena.examples and again.facts == arena.facts
 
 
+def test_dataset_build_on_arena_scans_gives_the_experiments_dataset(arena, tmp_path, capsys):
+    """No flags: `objcat dataset build` sees the sidecars' arena family and builds with the
+    experiments' options, so `objcat crossval` on it gives the experiments' numbers."""
+    from objcat.relational.dataset import load_dataset
+
+    assert main(["dataset", "build", str(arena.folder / "scenes"), "--out",
+                 str(tmp_path / "ds"), "--json"]) == 0
+    capsys.readouterr()
+    examples, facts = load_dataset(tmp_path / "ds")
+    assert facts == arena.facts
+    assert examples.segmentation == arena.examples.segmentation
+    assert examples.description == arena.examples.description
+    assert [(e.cls, e.scene, e.planes) for e in examples.examples] == \
+        [(e.cls, e.scene, e.planes) for e in arena.examples.examples]
+
+
 def test_modes_drop_features():
     full = modes("box")
     ablated = modes("box", drop=("dr_xy", "dr_xz"))

@@ -28,6 +28,8 @@ from objcat.io.atomic import atomic_write_text
 from objcat.io.pcd import write_pcd
 from objcat.parallel import Executor
 from objcat.relational.dataset import (
+    ARENA_OPTIONS,
+    ARENA_RENAME,
     BuildOptions,
     analyse_scene_file,
     load_dataset,
@@ -49,7 +51,6 @@ from objcat.scenes.generate import (
     scene_record,
     scene_rng,
 )
-from objcat.segment import KINECT_FAR_PARAMS
 from objcat.sensors.presets import get_sensor
 
 EXTRAS_FILE = "extras.json"
@@ -58,13 +59,16 @@ ARENA_CLASSES = ("staircase", "step", "wall", "box", "pitch_ramp", "roll_ramp")
 FLOOR_CLASSES = ARENA_CLASSES + ("spiral_staircase",)
 """Simulated floor objects: the paper's classes and spiral staircases (robustness)."""
 PAPER_CLASSES = ("staircase", "step", "wall", "box", "ramp")
-RAMPS = {"pitch_ramp": "ramp", "roll_ramp": "ramp"}
+RAMPS = dict(ARENA_RENAME)
 """The paper's five arena classes: its 'pitch/roll ramp' is one class."""
 BUILD = BuildOptions(skip_classes=NOT_A_CLASS + ("clutter",))
 """How real scene files (mOSD, at tabletop range) become examples."""
-ARENA_BUILD = replace(BUILD, segmentation=KINECT_FAR_PARAMS)
-"""How simulated arena scenes become examples: their objects stand 1.2-4 m from the
-Kinect, where the tabletop segmentation drops most far planes (KINECT_FAR_PARAMS)."""
+ARENA_BUILD = ARENA_OPTIONS
+"""How simulated arena scenes become examples (``objcat dataset build`` picks the same
+for arena scenes: :data:`objcat.relational.dataset.ARENA_OPTIONS`)."""
+
+
+_ORIGINAL = {"camera": "low", "catalogue": "random"}
 
 
 @dataclass(frozen=True)
@@ -94,7 +98,14 @@ class SimulationSpec:
                        catalogue=self.catalogue, **CAMERAS[self.camera])
 
     def to_dict(self) -> dict:
-        return json.loads(to_json(asdict(self)))
+        """The spec as JSON data; ``camera`` and ``catalogue`` at their original values
+        (``low``, ``random``) are left out, so specs written before they existed still
+        name the same cached scenes."""
+        data = json.loads(to_json(asdict(self)))
+        for key, original in _ORIGINAL.items():
+            if data.get(key) == original:
+                del data[key]
+        return data
 
     @property
     def name(self) -> str:

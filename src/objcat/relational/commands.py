@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 from statistics import median
 
@@ -13,14 +14,16 @@ from objcat.io.files import read_json
 from objcat.parallel import add_execution_arguments, executor_from_args
 from objcat.relational import aleph
 from objcat.relational.dataset import (
+    ARENA_OPTIONS,
     BuildOptions,
     build_dataset,
     load_dataset,
+    scene_family,
     scene_files,
     summary,
 )
 from objcat.relational.describe import describe, pair_rows, plane_rows
-from objcat.relational.params import DescriptionParams
+from objcat.relational.params import FRAMES, GRIDS, TOP_VIEWS, DescriptionParams
 from objcat.segment import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS, segment_planes
 
 PRESETS = {"kinect": KINECT_PARAMS, "kinect-far": KINECT_FAR_PARAMS, "stereo": STEREO_PARAMS}
@@ -46,7 +49,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            "(mOSD or simulated) from their ground truth")
     build.add_argument("scenes", type=Path, help="folder of .pcd scenes")
     build.add_argument("--out", type=Path, required=True, help="dataset folder to write")
-    build.add_argument("--preset", choices=sorted(PRESETS), default="kinect")
+    build.add_argument("--preset", choices=sorted(PRESETS),
+                       help="segmentation parameters (default: kinect-far and the arena "
+                            "build of objcat experiment for simulated arena scenes, whose "
+                            "sidecar says so; kinect otherwise)")
     add_params_argument(build)
     build.add_argument("--no-step-subsets", action="store_true",
                        help="no extra positives from runs of consecutive staircase steps")
@@ -81,19 +87,40 @@ def add_params_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", type=Path, metavar="FILE.json",
                         help="description parameters (bins, tolerances) as a JSON object of "
                              "DescriptionParams fields; default: the paper's values")
+    parser.add_argument("--frame", choices=FRAMES,
+                        help="measure normals and extents in the sensor frame or with the "
+                             "sensor's pitch and roll undone (gravity: up from the cloud's "
+                             "pose, else the floor plane)")
+    parser.add_argument("--grid", choices=sorted(GRIDS),
+                        help="bin grid of normals and angles: centres every 30 or 22.5 "
+                             "degrees (the paper's), +-15")
+    parser.add_argument("--top-view", choices=TOP_VIEWS,
+                        help="axes of dr_xz: ours (east +x, north +z) or the paper's "
+                             "(north +x, east +z)")
 
 
-def description_params(path: Path | None) -> DescriptionParams:
-    if path is None:
-        return DescriptionParams()
-    data = read_json(path)
-    if not isinstance(data, dict):
-        raise InputError(path, "must be a JSON object of parameter names and values")
-    return DescriptionParams.from_dict(data, str(path))
+def description_params(path: Path | None, base: DescriptionParams | None = None,
+                       args: argparse.Namespace | None = None) -> DescriptionParams:
+    """``base`` (default DescriptionParams()) or the --params file, then the --frame,
+    --grid and --top-view flags given in ``args``."""
+    params = base or DescriptionParams()
+    if path is not None:
+        data = read_json(path)
+        if not isinstance(data, dict):
+            raise InputError(path, "must be a JSON object of parameter names and values")
+        params = DescriptionParams.from_dict(data, str(path))
+    changes = {}
+    if args is not None and getattr(args, "frame", None):
+        changes["frame"] = args.frame
+    if args is not None and getattr(args, "top_view", None):
+        changes["top_view"] = args.top_view
+    if args is not None and getattr(args, "grid", None):
+        changes.update(GRIDS[args.grid])
+    return replace(params, **changes) if changes else params
 
 
 def run_describe(args: argparse.Namespace) -> int:
-    params = description_params(args.params)
+    params = description_params(args.params, args=args)
     cloud = read_cloud(args.file)
     planes = segment_planes(cloud, PRESETS[args.preset], scene=args.scene).planes
     facts = describe(planes, params, cloud.pose)
@@ -118,12 +145,23 @@ def _print_summary(rows: list[dict], as_json: bool, extra: dict | None = None) -
                 ["class", "source", "examples", "planes min", "planes mean", "planes max"])
 
 
+def build_options(args: argparse.Namespace, files: list[Path]) -> BuildOptions:
+    """The options of ``dataset build``: for simulated arena scenes the experiments' own
+    (:data:`ARENA_OPTIONS`), so that the user and ``objcat experiment`` see one dataset;
+    each flag given overrides its part."""
+    arena = scene_family(files) == "arena"
+    base = ARENA_OPTIONS if arena else BuildOptions()
+    preset = args.preset or ("kinect-far" if arena else "kinect")
+    return replace(base, segmentation=PRESETS[preset],
+                   description=description_params(args.params, base.description, args),
+                   step_subsets=not args.no_step_subsets,
+                   support_examples=args.support_examples)
+
+
 def run_build(args: argparse.Namespace) -> int:
-    options = BuildOptions(segmentation=PRESETS[args.preset],
-                           description=description_params(args.params),
-                           step_subsets=not args.no_step_subsets,
-                           support_examples=args.support_examples)
-    dataset, facts, results = build_dataset(scene_files(args.scenes), args.out, options,
+    files = scene_files(args.scenes)
+    options = build_options(args, files)
+    dataset, facts, results = build_dataset(files, args.out, options,
                                             executor_from_args(args))
     if args.aleph:
         aleph.write_aleph(dataset, facts, args.out / "aleph")

@@ -37,8 +37,8 @@ from objcat.relational.describe import describe
 from objcat.relational.examples import Example, ExampleSet, load_examples, save_examples
 from objcat.relational.facts import FactBase, read_facts
 from objcat.relational.params import DescriptionParams
-from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
-from objcat.segment import KINECT_PARAMS, SegmentationParams, segment_planes
+from objcat.relational.truth import NOT_A_CLASS, GroundTruth, read_sidecar, scene_truth
+from objcat.segment import KINECT_FAR_PARAMS, KINECT_PARAMS, SegmentationParams, segment_planes
 
 EXAMPLES_FILE = "examples.json"
 FACTS_FILE = "facts.pl"
@@ -85,6 +85,9 @@ class BuildOptions:
     step_class: str | None = None
     support_examples: bool = False
     skip_classes: tuple[str, ...] = NOT_A_CLASS
+    rename: tuple[tuple[str, str], ...] = ()
+    """(class, new name) pairs applied to every example, e.g. the paper's one 'ramp' class
+    for pitch and roll ramps."""
     planes: str = "segmented"
     """``segmented``: the planes the region growing finds; ``oracle``: every surface part
     of the simulator (``<scene>.parts.npz`` beside the scene file) fitted as one plane,
@@ -107,6 +110,28 @@ class SceneResult:
     assigned: int
     segment_ms: float
     describe_ms: float
+
+
+ARENA_RENAME = (("pitch_ramp", "ramp"), ("roll_ramp", "ramp"))
+"""The paper's five arena classes: its 'pitch/roll ramp' is one class."""
+ARENA_OPTIONS = BuildOptions(segmentation=KINECT_FAR_PARAMS,
+                             skip_classes=NOT_A_CLASS + ("clutter",), rename=ARENA_RENAME)
+"""How simulated rescue-arena scenes become examples, in ``objcat dataset build`` (which
+picks it for scenes whose sidecar says ``"family": "arena"``) and in ``objcat
+experiment``: objects stand 0.5-4 m from the Kinect, where the tabletop segmentation
+drops most far planes (KINECT_FAR_PARAMS); clutter gives no example; ramps are one
+class."""
+
+
+def scene_family(files: Sequence[str | os.PathLike[str]]) -> str | None:
+    """The simulator's scene family (``arena``, ``home``) of the first file with a
+    sidecar, or None (real scans such as mOSD)."""
+    for file in files:
+        side = Path(file).with_suffix(".json")
+        if side.is_file():
+            family = read_sidecar(side).get("family")
+            return str(family) if family is not None else None
+    return None
 
 
 def plane_owners(planes: Sequence[Plane], object_ids: np.ndarray) -> dict[int, int]:
@@ -154,8 +179,10 @@ def scene_examples(key: str, planes: Sequence[Plane], truth: GroundTruth,
         members.setdefault(obj, []).append(index)
     steps = plane_steps(planes, truth.steps) if truth.steps is not None else {}
     examples = []
+    rename = dict(options.rename)
     for obj in sorted(members):
         cls = truth.classes.get(obj, "unknown")
+        cls = rename.get(cls, cls)
         if cls in options.skip_classes or (obj in truth.support
                                            and not options.support_examples):
             continue
