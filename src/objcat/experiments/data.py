@@ -83,10 +83,14 @@ class SimulationSpec:
     instances: int = 0
     sensor: str = "kinect"
     noise: bool = True
-    camera: str = "low"
-    """The camera mount (:data:`objcat.scenes.generate.CAMERAS`: ``low`` or ``mast``)."""
-    catalogue: str = "random"
-    """The floor objects' generators (``random`` or ``nist``, :mod:`objcat.scenes.nist`)."""
+    camera: str = "mast"
+    """The camera mount (:data:`objcat.scenes.generate.CAMERAS`): ``mast``, a rescue
+    robot's sensor 0.7-1.5 m up pitched 20-60 degrees down at the objects (the default
+    since issue 19's decomposition), or ``low`` (0.3-0.8 m, 0-20 degrees, before)."""
+    catalogue: str = "nist"
+    """The floor objects' generators: ``nist``, the NIST arena's standard elements
+    (:mod:`objcat.scenes.nist`, the default since issue 19), or ``random`` (the wide
+    ranges of :mod:`objcat.scenes.arena`, before)."""
 
     def config(self) -> SceneConfig:
         """The scene family these scenes are drawn from."""

@@ -86,7 +86,7 @@ SIZES = {
                   objects=(3, 4)),
     "medium": Size(scenes=120, folds=5, noise=10, instance_scenes=120, instances=5,
                    mosd_scenes=None, mosd_folds=10),
-    "full": Size(scenes=440, folds=10, noise=10, instance_scenes=120, instances=3,
+    "full": Size(scenes=440, folds=10, noise=10, instance_scenes=120, instances=5,
                  mosd_scenes=None, mosd_folds=10),
     "demo": Size(scenes=10, folds=2, noise=2, instance_scenes=8, instances=2,
                  mosd_scenes=(0, 1, 33, 34), mosd_folds=2, objects=(3, 4),

@@ -36,7 +36,7 @@ from objcat.parallel import Executor
 from objcat.relational.describe import describe
 from objcat.relational.examples import Example, ExampleSet, load_examples, save_examples
 from objcat.relational.facts import FactBase, read_facts
-from objcat.relational.params import DescriptionParams
+from objcat.relational.params import GRIDS, DescriptionParams
 from objcat.relational.truth import NOT_A_CLASS, GroundTruth, read_sidecar, scene_truth
 from objcat.segment import KINECT_FAR_PARAMS, KINECT_PARAMS, SegmentationParams, segment_planes
 
@@ -114,13 +114,18 @@ class SceneResult:
 
 ARENA_RENAME = (("pitch_ramp", "ramp"), ("roll_ramp", "ramp"))
 """The paper's five arena classes: its 'pitch/roll ramp' is one class."""
-ARENA_OPTIONS = BuildOptions(segmentation=KINECT_FAR_PARAMS,
+ARENA_DESCRIPTION = DescriptionParams(frame="gravity", **GRIDS["22.5"])
+"""The arena datasets' description: the paper's language and its 22.5 degree bin grid,
+measured in the gravity-aligned frame (on a robot whose sensor pitches 20-60 degrees the
+sensor frame moves every tread and wall across bins; docs/experiments.md, issue 19's
+decomposition)."""
+ARENA_OPTIONS = BuildOptions(segmentation=KINECT_FAR_PARAMS, description=ARENA_DESCRIPTION,
                              skip_classes=NOT_A_CLASS + ("clutter",), rename=ARENA_RENAME)
 """How simulated rescue-arena scenes become examples, in ``objcat dataset build`` (which
 picks it for scenes whose sidecar says ``"family": "arena"``) and in ``objcat
 experiment``: objects stand 0.5-4 m from the Kinect, where the tabletop segmentation
-drops most far planes (KINECT_FAR_PARAMS); clutter gives no example; ramps are one
-class."""
+drops most far planes (KINECT_FAR_PARAMS); the gravity frame; clutter gives no example;
+ramps are one class."""
 
 
 def scene_family(files: Sequence[str | os.PathLike[str]]) -> str | None:
