@@ -9,22 +9,10 @@ from statistics import median
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError, check_positive
-from objcat.io.clouds import read_cloud
 from objcat.io.files import read_json
 from objcat.parallel import add_execution_arguments, executor_from_args
-from objcat.relational import aleph
-from objcat.relational.dataset import (
-    ARENA_OPTIONS,
-    BuildOptions,
-    build_dataset,
-    load_dataset,
-    scene_family,
-    scene_files,
-    summary,
-)
-from objcat.relational.describe import describe, pair_rows, plane_rows
 from objcat.relational.params import FRAMES, GRIDS, TOP_VIEWS, DescriptionParams
-from objcat.segment import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS, segment_planes
+from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS
 
 PRESETS = {"kinect": KINECT_PARAMS, "kinect-far": KINECT_FAR_PARAMS, "stereo": STEREO_PARAMS}
 
@@ -120,6 +108,10 @@ def description_params(path: Path | None, base: DescriptionParams | None = None,
 
 
 def run_describe(args: argparse.Namespace) -> int:
+    from objcat.io.clouds import read_cloud
+    from objcat.relational.describe import describe, pair_rows, plane_rows
+    from objcat.segment.region_growing import segment_planes
+
     params = description_params(args.params, args=args)
     cloud = read_cloud(args.file)
     planes = segment_planes(cloud, PRESETS[args.preset], scene=args.scene).planes
@@ -145,10 +137,12 @@ def _print_summary(rows: list[dict], as_json: bool, extra: dict | None = None) -
                 ["class", "source", "examples", "planes min", "planes mean", "planes max"])
 
 
-def build_options(args: argparse.Namespace, files: list[Path]) -> BuildOptions:
-    """The options of ``dataset build``: for simulated arena scenes the experiments' own
-    (:data:`ARENA_OPTIONS`), so that the user and ``objcat experiment`` see one dataset;
+def build_options(args: argparse.Namespace, files: list[Path]):  # noqa: ANN201
+    """The BuildOptions of ``dataset build``: for simulated arena scenes the experiments'
+    own (``ARENA_OPTIONS``), so that the user and ``objcat experiment`` see one dataset;
     each flag given overrides its part."""
+    from objcat.relational.dataset import ARENA_OPTIONS, BuildOptions, scene_family
+
     arena = scene_family(files) == "arena"
     base = ARENA_OPTIONS if arena else BuildOptions()
     preset = args.preset or ("kinect-far" if arena else "kinect")
@@ -159,6 +153,9 @@ def build_options(args: argparse.Namespace, files: list[Path]) -> BuildOptions:
 
 
 def run_build(args: argparse.Namespace) -> int:
+    from objcat.relational import aleph
+    from objcat.relational.dataset import build_dataset, scene_files, summary
+
     files = scene_files(args.scenes)
     options = build_options(args, files)
     dataset, facts, results = build_dataset(files, args.out, options,
@@ -177,6 +174,9 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
+    from objcat.relational import aleph
+    from objcat.relational.dataset import load_dataset
+
     dataset, facts = load_dataset(args.dataset)
     if args.scenes is not None:
         check_positive("--scenes", args.scenes)
@@ -195,6 +195,8 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from objcat.relational.dataset import load_dataset, summary
+
     dataset, facts = load_dataset(args.dataset)
     _print_summary(summary(dataset), args.json,
                    {"dataset": str(args.dataset), "scenes": len(dataset.scenes),
