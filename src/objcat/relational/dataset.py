@@ -37,7 +37,8 @@ from objcat.relational.describe import describe
 from objcat.relational.examples import Example, ExampleSet, load_examples, save_examples
 from objcat.relational.facts import FactBase, read_facts
 from objcat.relational.params import GRIDS, DescriptionParams
-from objcat.relational.truth import NOT_A_CLASS, GroundTruth, read_sidecar, scene_truth
+from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
+from objcat.scenes.record import find_record
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, SegmentationParams
 
 EXAMPLES_FILE = "examples.json"
@@ -102,7 +103,10 @@ class BuildOptions:
 
 
 @dataclass(frozen=True)
-class SceneResult:
+class SceneExamples:
+    """What one scene adds to a dataset: its facts and examples, with counts and times
+    (not :class:`objcat.scene.pipeline.SceneResult`, a frame's detections)."""
+
     key: str
     facts: list
     examples: tuple[Example, ...]
@@ -132,9 +136,9 @@ def scene_family(files: Sequence[str | os.PathLike[str]]) -> str | None:
     """The simulator's scene family (``arena``, ``home``) of the first file with a
     sidecar, or None (real scans such as mOSD)."""
     for file in files:
-        side = Path(file).with_suffix(".json")
-        if side.is_file():
-            family = read_sidecar(side).get("family")
+        record = find_record(file)
+        if record is not None:
+            family = record.get("family")
             return str(family) if family is not None else None
     return None
 
@@ -227,13 +231,13 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
     return planes, facts, truth, (1000 * (middle - start), 1000 * (end - middle))
 
 
-def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneResult:
+def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneExamples:
     """Segment, describe and label one scene file (a task for the executor)."""
     path, number, key = item
     planes, facts, truth, (segment_ms, describe_ms) = analyse_scene_file(path, number, options)
     examples = scene_examples(key, planes, truth, options)
     assigned = len(plane_owners(planes, truth.object_ids))
-    return SceneResult(key, facts.to_json(), tuple(examples), len(planes), assigned,
+    return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), assigned,
                        segment_ms, describe_ms)
 
 
@@ -267,7 +271,7 @@ def _stored_path(file: Path, out_dir: Path) -> str:
 
 def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                   options: BuildOptions | None = None, executor: Executor | None = None
-                  ) -> tuple[ExampleSet, FactBase, list[SceneResult]]:
+                  ) -> tuple[ExampleSet, FactBase, list[SceneExamples]]:
     """Build and write a dataset folder from scene files; returns what was written."""
     options = options or BuildOptions()
     out = Path(out_dir)
