@@ -173,3 +173,26 @@ def test_mosd_experiment_on_real_scenes(tmp_path, mosd_learn, cache):
     assert "random forest on descriptors" in outcome.results
     ds = open_dataset(cache / "mosd-8")
     assert {e.cls for e in ds.examples.examples} == {"box", "cylindric"}
+
+
+def test_decomposition_rows_change_one_thing_against_before():
+    from objcat.experiments.experiments import BEFORE, DECOMPOSITION, _row_options
+    from objcat.relational.params import DescriptionParams
+
+    spec, options, settings = _row_options(BEFORE)
+    assert spec == {"camera": "low", "catalogue": "random"} and settings == {}
+    assert options.description == DescriptionParams() and options.planes == "segmented"
+    for row in DECOMPOSITION[1:]:
+        row_spec, row_options, _ = _row_options(row)
+        changed = {k for k in spec if row_spec[k] != spec[k]}
+        changed |= {f for f in ("frame", "top_view", "theta_centres")
+                    if getattr(row_options.description, f) != getattr(options.description, f)}
+        changed |= {"planes"} if row_options.planes != options.planes else set()
+        assert changed, row.name
+
+
+@pytest.mark.slow
+def test_decompose_small(tmp_path, cache):
+    outcome = run_experiment("decompose", tmp_path, "small", seed=0, cache=cache)
+    assert len(outcome.results) == 11
+    assert "| row |" in (tmp_path / "report.md").read_text()

@@ -471,19 +471,26 @@ BEFORE = Row("before (issue 19's starting point)",
 """The pipeline the decomposition starts from, written out so that the rows stay the
 same when the defaults move."""
 
+_MAST_NIST = {"camera": "mast", "catalogue": "nist"}
 DECOMPOSITION = (
     BEFORE,
-    Row("oracle planes (simulator parts)", planes="oracle"),
-    Row("gravity frame", description={"frame": "gravity"}),
-    Row("mast camera (pitch 20-60), sensor frame", {"camera": "mast"}),
-    Row("mast camera, gravity frame", {"camera": "mast"}, {"frame": "gravity"}),
-    Row("paper bin grid (22.5 degrees)", description=GRIDS["22.5"]),
-    Row("NIST arena elements", {"catalogue": "nist"}),
-    Row("paper top-view axes", description={"top_view": "paper"}),
-    Row("learner: clauselength 8, nodes 5000", settings={"clauselength": 8, "nodes": 5000}),
+    Row("1. oracle planes (simulator parts)", planes="oracle"),
+    Row("2a. gravity frame", description={"frame": "gravity"}),
+    Row("2b. mast camera (pitch 20-60), sensor frame", {"camera": "mast"}),
+    Row("2c. mast camera, gravity frame", {"camera": "mast"}, {"frame": "gravity"}),
+    Row("3. paper bin grid (22.5 degrees)", description=GRIDS["22.5"]),
+    Row("4. NIST arena elements (with 2a's gravity frame)", {"catalogue": "nist"},
+        {"frame": "gravity"}),
+    Row("2c + 4: mast, gravity, NIST", _MAST_NIST, {"frame": "gravity"}),
+    Row("1 again on 2c + 4 (oracle planes)", _MAST_NIST, {"frame": "gravity"},
+        planes="oracle"),
 )
-"""Each row changes one thing (the mast row two: its frame is the question) against
-BEFORE, on the same seed; ``decompose`` adds the row of today's defaults."""
+"""The rows of docs/experiments.md's decomposition table: each changes one thing against
+BEFORE on the same seed (the mast rows also the frame, which is their question; the last
+two stack the helpful rows); ``decompose`` adds today's defaults and, last, the learner
+settings on them."""
+LEARNER_ROW = {"clauselength": 8, "nodes": 5000}
+"""Row 6: the learner's budget, tried on today's defaults after rows 1-5."""
 
 
 def _row_options(row: Row) -> tuple[dict, BuildOptions, dict]:
@@ -496,13 +503,14 @@ def _row_options(row: Row) -> tuple[dict, BuildOptions, dict]:
 def decompose(ctx: Context) -> Outcome:
     """Issue 19's loss decomposition: noise-0 CV of the five classes, one change per row
     against the starting pipeline, then today's defaults; the same scenes and folds."""
-    rows = list(DECOMPOSITION) + [Row("today's defaults (the helpful rows together)")]
+    rows = list(DECOMPOSITION) + [Row("today's defaults (2c + 4 + 3)"),
+                                  Row("6. today's defaults, clauselength 8, nodes 5000",
+                                      settings=LEARNER_ROW)]
     report = Report("Decomposition of the loss against the paper (no noise)")
     table, results = [], {}
     for row in rows:
-        if row.name.startswith("today"):
-            ds = ctx.arena()
-            settings = {}
+        if "today's defaults" in row.name:
+            ds, settings = ctx.arena(), dict(row.settings)
         else:
             spec, options, settings = _row_options(row)
             ds = ctx.arena(options, **spec)
