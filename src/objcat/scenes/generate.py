@@ -95,7 +95,10 @@ CAMERAS = {"low": {}, "mast": {"camera_height": (0.7, 1.5), "tilt_deg": (20.0, 6
 up and pitched 0-20 degrees (the default ``ARENA``); ``mast``, the sensor on a rescue
 robot's mast or arm, 0.7-1.5 m up, pitched 20-60 degrees down towards the objects, which
 stand 0.5-4 m away."""
-CONFIGS = {"arena": ARENA, "home": HOME}
+NIST_ARENA = replace(ARENA, catalogue="nist", **CAMERAS["mast"])
+"""The experiments' arena (``objcat simulate nist-arena``): NIST elements seen from a mast
+camera; its records say family ``arena``, so ``objcat dataset build`` treats them alike."""
+CONFIGS = {"arena": ARENA, "nist-arena": NIST_ARENA, "home": HOME}
 
 _MARGIN = 0.08  # free space kept around every footprint (m)
 _ROBOT = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])  # robot's footprint
