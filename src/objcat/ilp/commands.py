@@ -30,6 +30,7 @@ from objcat.ilp.settings import (
 if TYPE_CHECKING:
     from objcat.ilp.engine import KnowledgeBase
     from objcat.ilp.learner import InduceEvent
+    from objcat.ilp.problem import Problem
     from objcat.ilp.theory import Theory
 
 
@@ -39,6 +40,10 @@ def register(subparsers) -> None:
                        "or an objcat dataset folder (needs --class)")
     learn.add_argument("--class", dest="cls", help="target predicate (default: the modeh)")
     add_settings_arguments(learn)
+    learn.add_argument("--depth", type=int, help="ALEPH setting depth: nested clause "
+                       "resolutions in one proof of a recursive clause (default 10)")
+    learn.add_argument("--searchtime", type=float, help="ALEPH setting searchtime: "
+                       "seconds per search (default: no limit)")
     learn.add_argument("--background", action="append", default=[], metavar="RULES.pl",
                        help="learned rules to use as background knowledge (repeatable)")
     learn.add_argument("--concept", action="append", default=[], metavar="C",
@@ -48,6 +53,16 @@ def register(subparsers) -> None:
     learn.add_argument("--subsets", action="store_true", help="dataset folders: add the "
                        "raw subset/2 and intersect/2 modes (2^n sub-sets per example; "
                        "prefer --concept)")
+    learn.add_argument("--method", choices=("aleph", "mil"), default="aleph",
+                       help="aleph: ALEPH's cover loop (default); mil: meta-interpretive "
+                       "learning (Metagol's method: metarules, predicate invention, "
+                       "recursion; clauselength bounds the clauses of the program)")
+    learn.add_argument("--metarules", metavar="FILE|NAMES", help="--method mil: a file of "
+                       "metarule/4 terms, or comma-separated library names (default: the "
+                       "list rules for list-valued examples, else identity, inverse, "
+                       "chain, tailrec, precon, postcon, curry)")
+    learn.add_argument("--uncovered", type=int, default=0, metavar="N", help="--method mil: "
+                       "up to N positives that no proof reaches may stay unproved")
     learn.add_argument("--out", required=True, metavar="RULES.pl", help="rules file to write")
     learn.add_argument("--json", action="store_true", help="print JSON")
     learn.set_defaults(func=run_learn)
@@ -101,9 +116,9 @@ def run_learn(args: argparse.Namespace) -> int:
 
     from objcat.ilp.learner import induce  # numba: compiled kernels load only to learn
     from objcat.ilp.problem import Problem
-    from objcat.ilp.theory import cover_line, read_theory
+    from objcat.ilp.theory import Theory, read_theory
 
-    settings = chosen_settings(args)
+    settings = {**chosen_settings(args), "depth": args.depth, "searchtime": args.searchtime}
     if Path(args.data).is_dir():
         if args.cls is None:
             raise InputError(args.data, "a dataset folder needs --class")
@@ -120,6 +135,12 @@ def run_learn(args: argparse.Namespace) -> int:
             theory.add_to(problem.background)
     for concept in args.concept:
         problem.reuse_concept(concept)
+    for note in problem.notes:
+        print(f"objcat learn: warning: {note}", file=sys.stderr)
+    if args.method == "mil":
+        return _run_mil(problem, args)
+    if args.metarules is not None:
+        raise InputError("--metarules", "only with --method mil")
     bar = tqdm(total=len(problem.positives), desc=f"learning {problem.target[0]}",
                unit="pos", disable=not sys.stderr.isatty(), file=sys.stderr, leave=False)
 
@@ -133,10 +154,39 @@ def run_learn(args: argparse.Namespace) -> int:
         theory = induce(problem, show)
     seconds = time.perf_counter() - start
     theory.write(args.out)
+    if problem.settings.good and problem.settings.goodfile:
+        good = Theory(theory.target, theory.good)
+        good.write(problem.settings.goodfile)
+    _print_theory(problem, theory, seconds, args)
+    return 0
+
+
+def _run_mil(problem: Problem, args: argparse.Namespace) -> int:
+    from objcat.ilp.metarules import metarules_option
+    from objcat.ilp.mil import learn, list_valued
+
+    metarules = metarules_option(args.metarules, list_valued(problem))
+    if args.uncovered < 0:
+        raise InputError("--uncovered", f"must be >= 0, got {args.uncovered}")
+    result = learn(problem, metarules, uncovered=args.uncovered)
+    if result.message:
+        print(f"objcat learn: {result.message}", file=sys.stderr)
+    result.theory.write(args.out)
+    _print_theory(problem, result.theory, result.seconds, args,
+                  {"exhausted": result.exhausted, "invented": list(result.invented)})
+    return 0
+
+
+def _print_theory(problem: Problem, theory: Theory, seconds: float,
+                  args: argparse.Namespace, extra: dict | None = None) -> None:
+    from objcat.ilp.theory import cover_line
+
     if args.json:
         print_json({"rules": [{"clause": r.clause, "pos": r.pos, "neg": r.neg}
                               for r in theory.rules],
-                    "seconds": round(seconds, 4), "nodes": theory.nodes})
+                    "seconds": round(seconds, 4), "nodes": theory.nodes, **(extra or {})})
+    elif problem.settings.verbosity == 0:
+        print(f"wrote {args.out}")
     else:
         print(f"[theory] {problem.target[0]}/{problem.target[1]}: {len(theory.rules)} rules, "
               f"{theory.nodes} nodes, {seconds:.2f} s")
@@ -144,7 +194,6 @@ def run_learn(args: argparse.Namespace) -> int:
             print(f"\n{cover_line(k, rule)}")
             print(_readable(rule.clause))
         print(f"\nwrote {args.out}")
-    return 0
 
 
 def _readable(clause: str) -> str:

@@ -46,13 +46,14 @@ def acceptable(settings: Settings, p: int, n: int) -> bool:
 
 
 @njit(cache=True)
-def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget):
+def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget, margin=0.0):
     """The search's verdict on a node's children (``counts``: their P, N), in order.
 
     Child i (of the first ``budget``) becomes the best clause when it is acceptable and
     beats ``best``, and is kept open when it may still be refined into a better one than
-    the best so far. Returns the index of the last new best (-1: none), the children kept
-    open, and every child's score.
+    the best so far (with ``margin`` > 0, ALEPH's ``explore``: when it may equal it).
+    Returns the index of the last new best (-1: none), the children kept open, and every
+    child's score.
     """
     top = -1
     keep = np.empty(min(len(counts), budget), dtype=np.int64)
@@ -64,7 +65,8 @@ def _decide(counts, ev, length, maxlen, noise, minpos, minacc, best, budget):
         scores[i] = s
         if _beats(ev, p, n, length, noise, minpos, minacc, best):
             top, best = i, s
-        if length < maxlen and n > 0 and p >= minpos and _score(ev, p, 0, length + 1) > best:
+        if length < maxlen and n > 0 and p >= minpos and \
+                _score(ev, p, 0, length + 1) > best - margin:
             keep[kept] = i
             kept += 1
     return top, keep[:kept], scores
@@ -90,7 +92,7 @@ def _most_negatives(ev, p, length, noise, minpos, minacc, best):
 
 @njit(cache=True)
 def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, minpos,
-           minacc, best, budget):
+           minacc, best, budget, margin=0.0):
     """``count_hits`` and ``_decide`` in one pass that counts only what the verdict needs.
 
     Rows come grouped by example, positives first (else status -2: use the two-step
@@ -133,7 +135,8 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
     for i in range(n):
         s = specs[kids[i]]
         p, t = scan_hits(m, rows, after, 0, split, s, data, total)
-        opens = length < maxlen and p >= minpos and _score(ev, p, 0, length + 1) > best
+        opens = length < maxlen and p >= minpos and \
+            _score(ev, p, 0, length + 1) > best - margin
         most = total if opens else _most_negatives(ev, p, length, noise, minpos, minacc, best)
         if most < 0:
             continue            # neither the best nor kept open, whatever its negatives
@@ -142,7 +145,7 @@ def _judge(m, is_pos, specs, kids, data, pre, sel, ev, length, maxlen, noise, mi
             continue            # stopped early: not the best, not kept open
         if _beats(ev, p, q, length, noise, minpos, minacc, best):
             top, top_p, top_n, best = i, p, q, _score(ev, p, q, length)
-        if opens and q > 0 and _score(ev, p, 0, length + 1) > best:
+        if opens and q > 0 and _score(ev, p, 0, length + 1) > best - margin:
             keep[kept, 0], keep[kept, 1], keep[kept, 2] = i, p, q
             scores[kept] = _score(ev, p, q, length)
             kept += 1
