@@ -77,6 +77,22 @@ def test_dataset_from_scenes_is_labelled_and_cached(arena, cache):
     assert again.examples == arena.examples and again.facts == arena.facts
 
 
+def test_dataset_build_on_arena_scans_gives_the_experiments_dataset(arena, tmp_path, capsys):
+    """No flags: `objcat dataset build` sees the sidecars' arena family and builds with the
+    experiments' options, so `objcat crossval` on it gives the experiments' numbers."""
+    from objcat.relational.dataset import load_dataset
+
+    assert main(["dataset", "build", str(arena.folder / "scenes"), "--out",
+                 str(tmp_path / "ds"), "--json"]) == 0
+    capsys.readouterr()
+    examples, facts = load_dataset(tmp_path / "ds")
+    assert facts == arena.facts
+    assert examples.segmentation == arena.examples.segmentation
+    assert examples.description == arena.examples.description
+    assert [(e.cls, e.scene, e.planes) for e in examples.examples] == \
+        [(e.cls, e.scene, e.planes) for e in arena.examples.examples]
+
+
 def test_modes_drop_features():
     full = modes("box")
     ablated = modes("box", drop=("dr_xy", "dr_xz"))
@@ -169,3 +185,26 @@ def test_mosd_experiment_on_real_scenes(tmp_path, mosd_learn, cache):
     assert "random forest on descriptors" in outcome.results
     ds = open_dataset(cache / "mosd-8")
     assert {e.cls for e in ds.examples.examples} == {"box", "cylindric"}
+
+
+def test_decomposition_rows_change_one_thing_against_before():
+    from objcat.experiments.experiments import BEFORE, DECOMPOSITION, _row_options
+    from objcat.relational.params import DescriptionParams
+
+    spec, options, settings = _row_options(BEFORE)
+    assert spec == {"camera": "low", "catalogue": "random"} and settings == {}
+    assert options.description == DescriptionParams() and options.planes == "segmented"
+    for row in DECOMPOSITION[1:]:
+        row_spec, row_options, _ = _row_options(row)
+        changed = {k for k in spec if row_spec[k] != spec[k]}
+        changed |= {f for f in ("frame", "top_view", "theta_centres")
+                    if getattr(row_options.description, f) != getattr(options.description, f)}
+        changed |= {"planes"} if row_options.planes != options.planes else set()
+        assert changed, row.name
+
+
+@pytest.mark.slow
+def test_decompose_small(tmp_path, cache):
+    outcome = run_experiment("decompose", tmp_path, "small", seed=0, cache=cache)
+    assert len(outcome.results) == 11
+    assert "| row |" in (tmp_path / "report.md").read_text()

@@ -22,7 +22,8 @@ from objcat.experiments.data import ARENA_BUILD, RAMPS, SimulationSpec, simulate
 from objcat.io.atomic import atomic_write_text
 from objcat.parallel import Executor
 from objcat.relational.dataset import analyse_scene_file, scene_examples
-from objcat.relational.truth import read_sidecar, sidecar_path
+from objcat.relational.params import DescriptionParams
+from objcat.scenes.record import read_record, sidecar_path
 
 ANGLE_CLASSES = ("staircase", "staircase", "staircase", "step", "box", "wall",
                  "pitch_ramp", "roll_ramp")
@@ -53,16 +54,23 @@ class AngleData:
                     for e in data["examples"]], [tuple(a) for a in data["angles"]])
 
 
+ANGLE_BUILD = replace(ARENA_BUILD, description=DescriptionParams())
+"""The arena build with the description this experiment was measured with (the sensor
+frame's 30-degree angle bins); its scenes likewise keep the low camera and the random
+object ranges (``camera="low", catalogue="random"``), which the arena defaults left in
+issue 19."""
+
+
 def _scene(index: int, spec: SimulationSpec, folder: Path) -> tuple[list, list]:
     path = simulate_to(index, spec, folder)
-    planes, facts, truth, _ = analyse_scene_file(str(path), index, ARENA_BUILD)
-    record = read_sidecar(sidecar_path(path))
+    planes, facts, truth, _ = analyse_scene_file(str(path), index, ANGLE_BUILD)
+    record = read_record(sidecar_path(path))
     pose = np.asarray(record["camera"]["pose"], dtype=float)
     steps = {obj["labels"][0] // 10: int(obj.get("params", {}).get("steps", 0))
              for obj in record["objects"]}
     height = {p.index: float((pose @ np.append(p.centroid, 1.0))[2]) for p in planes}
     ids = {p.index: p.id for p in planes}
-    options = replace(ARENA_BUILD, step_subsets=False, step_class=None)
+    options = replace(ANGLE_BUILD, step_subsets=False, step_class=None)
     examples, angles = [], []
     angle_of = {(f.args[0], f.args[1]): f.args[2] for f in facts.get("angle")}
     for example in scene_examples(path.stem, planes, truth, options):
@@ -93,7 +101,8 @@ def angle_dataset(scenes: int, seed: int, folder: str | Path,
     ``folder`` (``angles.json``; the scenes in ``folder/scenes``)."""
     from objcat.experiments.crossval import running
     folder = Path(folder)
-    spec = SimulationSpec(scenes=scenes, seed=seed, floor_classes=tuple(classes))
+    spec = SimulationSpec(scenes=scenes, seed=seed, floor_classes=tuple(classes),
+                          camera="low", catalogue="random")
     cache = folder / "angles.json"
     if cache.is_file():
         data = json.loads(cache.read_text())
