@@ -54,10 +54,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("out/scene"), help="output folder")
     p.add_argument("--tolerance", type=float, default=0.05,
                    help="clustering distance in metres (default 0.05)")
+    p.add_argument("--segmenter", choices=("clusters", "patches"), default="patches",
+                   help="objects: Euclidean clusters (the paper), or clusters split into "
+                        "convexly joined surface patches (default; organized clouds)")
     p.add_argument("--min-height", type=float, default=0.01,
                    help="points lower than this above a support belong to it (m)")
     p.add_argument("--k", type=int, default=5, help="kNN neighbours (default 5)")
     p.add_argument("--no-size-prior", action="store_true", help="kNN without the size prior")
+    p.add_argument("--min-score", type=float, default=0.5,
+                   help="name a candidate only when its (calibrated) score reaches this, "
+                        "else 'unknown' (default 0.5: more likely right than wrong)")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.add_argument("--png-every", type=int, default=10, metavar="N",
@@ -72,7 +78,7 @@ def build_pipeline(args: argparse.Namespace) -> ScenePipeline:
     from objcat.segment.candidates import CandidateExtractor
 
     extractor = CandidateExtractor(tolerance=args.tolerance, min_height=args.min_height,
-                                   seed=args.seed)
+                                   segmenter=args.segmenter, seed=args.seed)
     classifiers: list[CandidateClassifier] = []
     if args.db is not None:
         from objcat.scene.classify import DatabaseClassifier
@@ -86,7 +92,10 @@ def build_pipeline(args: argparse.Namespace) -> ScenePipeline:
                            if args.rules_dataset else RulesClassifier(args.rules))
     elif args.rules_dataset:
         raise InputError(args.rules_dataset, "--rules-dataset needs --rules")
-    return ScenePipeline(extractor, classifiers, class_map=class_map(args.class_map))
+    if not 0.0 <= args.min_score <= 1.0:
+        raise InputError("--min-score", f"must be in [0, 1], got {args.min_score}")
+    return ScenePipeline(extractor, classifiers, class_map=class_map(args.class_map),
+                         min_score=args.min_score)
 
 
 def class_map(spec: str | None) -> dict[str, str] | None:
@@ -127,7 +136,12 @@ def process(pipeline: ScenePipeline, path: Path, out: Path,
     from objcat.scene.render import render_scene, save_png
 
     cloud = read_cloud(path)
-    result = pipeline.run(cloud, frame_robot(path, robot), scene=path.stem)
+    try:
+        result = pipeline.run(cloud, frame_robot(path, robot), scene=path.stem)
+    except InputError as exc:
+        if exc.source != "cloud":
+            raise
+        raise InputError(path, exc.problem) from None
     atomic_write_text(out / f"{path.stem}.json", to_json(result.to_dict()) + "\n")
     if cloud.is_organized or cloud.intrinsics is not None:
         save_png(render_scene(cloud, result), out / f"{path.stem}.png")
@@ -200,6 +214,7 @@ def run_scene(args: argparse.Namespace) -> int:
     from objcat.scene.evaluate import (
         classification_table,
         evaluate_frame,
+        extraction_by_class,
         extraction_table,
         ground_truth,
         plot_pr_curves,
@@ -222,6 +237,8 @@ def run_scene(args: argparse.Namespace) -> int:
         else:
             print_table(detection_rows(result),
                         ["#", "class", "score", "points", "size (m)", "support", "why"])
+            if not result.supports:
+                print(f"{args.path}: no support plane found, so no object candidates")
             print(f"support planes: {len(result.supports)}; "
                   f"{result.timings_ms['total']:.0f} ms; wrote {args.out / args.path.stem}"
                   ".json and .png")
@@ -229,31 +246,41 @@ def run_scene(args: argparse.Namespace) -> int:
     files = sorted(p for p in args.path.iterdir() if p.suffix.lower() in CLOUD_SUFFIXES)
     if not files:
         raise InputError(args.path, "folder holds no cloud files (.pcd, .npz, .ply)")
-    frames, times, detections = [], [], 0
+    frames, times, detections, unsupported = [], [], 0, []
     for path in progress(files, "scene", total=len(files)):
         result, cloud = process(pipeline, path, args.out, robot)
         times.append(result.timings_ms["total"])
+        if not result.supports:
+            unsupported.append(path.name)
         detections += len(result.detections)
         truth = ground_truth(cloud, path)
         if truth is not None:
             frames.append(evaluate_frame(result, truth, path.stem))
     summary: dict = {"frames": len(files), "detections": detections,
-                     "median_ms": round(float(np.median(times)), 2), "out": str(args.out)}
+                     "median_ms": round(float(np.median(times)), 2), "out": str(args.out),
+                     "without_support_plane": unsupported}
     if frames:
         curves = pr_curves(frames)
         plot_pr_curves(curves, args.out / "pr_curves.png")
         summary["extraction"] = extraction_table(frames)
+        summary["extraction_by_class"] = extraction_by_class(frames)
         summary["classification"] = classification_table(frames)
         summary["average_precision"] = {c: v["average_precision"] for c, v in curves.items()}
         atomic_write_text(args.out / "evaluation.json", to_json(summary, indent=1) + "\n")
     if args.json:
         print_json(summary)
         return 0
+    if unsupported:
+        print(f"no support plane found (so no candidates) in {len(unsupported)} frames: "
+              + ", ".join(unsupported))
     print(f"{len(files)} frames, {detections} detections, median "
           f"{summary['median_ms']} ms per frame; results in {args.out}")
     if frames:
         print_table([tuple(r.values()) for r in summary["extraction"]],
                     list(summary["extraction"][0].keys()))
+        if summary["extraction_by_class"]:
+            print_table([tuple(r.values()) for r in summary["extraction_by_class"]],
+                        list(summary["extraction_by_class"][0].keys()))
         if summary["classification"]:
             print_table([tuple(r.values()) for r in summary["classification"]],
                         list(summary["classification"][0].keys()))

@@ -31,7 +31,7 @@ from objcat.scenes.record import find_record, sidecar_path
 
 #: model-database classes -> mOSD's two classes (its scene categories' objects)
 MOSD_CLASS_MAP = {
-    "box": "box", "cereal_box": "box",
+    "box": "box", "cereal_box": "box", "small_box": "box", "tea_box": "box", "carton": "box",
     "mug": "cylindric", "cup": "cylindric", "bowl": "cylindric", "plate": "cylindric",
     "can": "cylindric", "bottle": "cylindric",
 }
@@ -150,6 +150,21 @@ def extraction_table(frames: Sequence[FrameScore]) -> list[dict]:
             "mean_best_iou": float(np.mean([o[3] for o in objs])) if objs else 0.0,
         })
     return rows
+
+
+def extraction_by_class(frames: Sequence[FrameScore]) -> list[dict]:
+    """Per ground-truth class (simulated scenes name every object; mOSD's classes are its
+    categories' box/cylindric): objects, extracted at the IoU bar, recall."""
+    counts: dict[str, list[int]] = {}
+    for f in frames:
+        for _, cls, _, _, hit in f.objects:
+            if cls == UNKNOWN:
+                continue
+            entry = counts.setdefault(cls, [0, 0])
+            entry[0] += 1
+            entry[1] += int(hit >= 0)
+    return [{"class": c, "objects": n, "extracted": k, "recall": k / n if n else 0.0}
+            for c, (n, k) in sorted(counts.items())]
 
 
 def classification_table(frames: Sequence[FrameScore]) -> list[dict]:
