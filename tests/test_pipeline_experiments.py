@@ -160,7 +160,7 @@ def test_crossval_command_bad_input(tmp_path, arena, capsys):
 
 
 @pytest.mark.parametrize("name", ["noise", "ablation", "robustness", "background",
-                                  "nonrelational"])
+                                  "nonrelational", "extensions"])
 def test_experiment_small_writes_report(name, tmp_path, cache):
     outcome = run_experiment(name, tmp_path, "small", seed=0, cache=cache)
     report = (tmp_path / "report.md").read_text()

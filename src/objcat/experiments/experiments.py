@@ -25,6 +25,7 @@ from objcat.errors import InputError
 from objcat.experiments.crossval import (
     Counts,
     CrossValidation,
+    compare_multiclass,
     crossvalidate,
     learn_and_test,
     learn_theories,
@@ -543,10 +544,40 @@ def recursion(ctx: Context) -> Outcome:
     return Outcome(report, results)
 
 
+def extensions(ctx: Context) -> Outcome:
+    """The paper's two extensions: interval bins (``--intervals``) against single bins, and
+    one multi-class theory (``objcat.ilp.multiclass``) against one-vs-rest."""
+    ds = ctx.arena().select(PAPER_CLASSES)
+    labels = _labels(ds)
+    ds = ds.select(_evaluable(ds, labels, ctx.size.folds))
+    labels, sets = _labels(ds), plane_sets(ds)
+    classes = sorted(set(labels))
+    report = Report("Extensions: interval bins and one multi-class theory")
+    report.text(_dataset_text(ds, labels))
+    cvs = {}
+    for name, changes in (("single bins", {}), ("interval bins", {"intervals": True})):
+        problems = make_problems(ds.facts, sets, labels, changes)
+        cvs[name] = ctx.crossval(problems, classes, ds.groups("scene"))
+    report.heading(f"Interval bins ({ctx.size.folds}-fold)")
+    _cv_tables(report, cvs)
+    _accuracy_plot(ctx, cvs, "extensions_accuracy.png", report)
+    _rule_tables(report, cvs)
+    multi = compare_multiclass(make_problems(ds.facts, sets, labels), ctx.size.folds,
+                               ctx.seed, ds.groups("scene"), ctx.executor)
+    report.heading("One multi-class theory against one-vs-rest (same folds)")
+    report.table(multi.rows(), ["class", "one-vs-rest accuracy %", "multi-class accuracy %",
+                                "one-vs-rest rules", "multi-class rules"])
+    report.text("One-vs-rest with the decision list's default class for the examples no "
+                f"rule covers: {multi.to_dict()['correct']['one_vs_rest_default']} % given "
+                "their class.")
+    return Outcome(report, {"examples": len(labels), **{k: cv.to_dict() for k, cv in cvs.items()},
+                            "multiclass": multi.to_dict()})
+
+
 EXPERIMENTS: dict[str, Callable[[Context], Outcome]] = {
     "noise": noise, "background": background, "ablation": ablation,
     "robustness": robustness, "nonrelational": nonrelational, "mosd": mosd,
-    "decompose": decompose, "recursion": recursion}
+    "decompose": decompose, "recursion": recursion, "extensions": extensions}
 
 
 def run_experiment(name: str, out: str | os.PathLike[str], size: str = "small", seed: int = 0,
