@@ -57,7 +57,7 @@ def main() -> None:
     pipeline.run(clouds[0][0])  # warm-up: numba caches, first-call costs
     sets = [("mosd", clouds)]
     if args.home is not None:
-        from objcat.scene.commands import frame_robot
+        from objcat.segment.support import frame_robot
 
         sets.append(("home", [(read_cloud(p), frame_robot(p, None))
                               for p in sorted(args.home.glob("*.pcd"))]))

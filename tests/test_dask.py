@@ -24,7 +24,7 @@ from objcat.experiments.crossval import crossvalidate
 from objcat.experiments.data import Dataset
 from objcat.experiments.problems import make_problems, plane_sets
 from objcat.parallel import SCHEDULER_ENV, Executor
-from objcat.relational.dataset import EXAMPLES_FILE, FACTS_FILE, build_dataset
+from objcat.relational.dataset import ARENA_OPTIONS, EXAMPLES_FILE, FACTS_FILE, build_dataset
 from objcat.scenes.commands import write_scene
 from objcat.shape.classes import load_class_table
 from objcat.shape.database import BuildConfig, build
@@ -164,7 +164,8 @@ def test_cli_on_a_running_scheduler(simulated, cluster, tmp_path, monkeypatch):
     assert _files(tmp_path / "sim") == _files(simulated[0])
     monkeypatch.setenv(SCHEDULER_ENV, address)
     assert main(["dataset", "build", "sim", "--out", "ds"]) == 0
-    build_dataset(sorted(simulated[0].glob("*.pcd")), tmp_path / "serial")
+    # the command builds arena scenes with the experiments' options (ARENA_OPTIONS)
+    build_dataset(sorted(simulated[0].glob("*.pcd")), tmp_path / "serial", ARENA_OPTIONS)
     # the scene files' folders differ, nothing else
     assert (tmp_path / "ds" / EXAMPLES_FILE).read_text().replace(str(tmp_path / "sim"), "S") \
         == (tmp_path / "serial" / EXAMPLES_FILE).read_text().replace(str(simulated[0]), "S")

@@ -105,7 +105,7 @@ def folder_samples(folder: str | Path, extractor: CandidateExtractor | None = No
                    progress: Callable[[Iterable], Iterable] | None = None) -> list[Sample]:
     """Samples of every labelled frame in ``folder`` (simulator output or mOSD files)."""
     from objcat.io import read_cloud
-    from objcat.scene.commands import frame_robot
+    from objcat.segment.support import frame_robot
 
     extractor = extractor or CandidateExtractor()
     files = sorted(Path(folder).glob(pattern))[:limit]

@@ -113,27 +113,12 @@ def class_map(spec: str | None) -> dict[str, str] | None:
     return data
 
 
-def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None:
-    """The given robot, else the one a simulator's sidecar describes, else None."""
-    from objcat.scenes.record import camera_pose
-    from objcat.segment.support import RobotGeometry
-
-    if robot is not None:
-        return robot
-    pose = camera_pose(path)
-    if pose is None:
-        return None
-    try:
-        return RobotGeometry.from_pose(pose)
-    except (TypeError, ValueError):
-        return None
-
-
 def process(pipeline: ScenePipeline, path: Path, out: Path,
             robot: RobotGeometry | None) -> tuple[SceneResult, object]:
     """Run one frame and write its JSON and picture; returns (result, cloud)."""
     from objcat.io.clouds import read_cloud
     from objcat.scene.render import render_scene, save_png
+    from objcat.segment.support import frame_robot
 
     cloud = read_cloud(path)
     try:

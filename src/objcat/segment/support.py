@@ -280,3 +280,18 @@ def _bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             elif v > hi[a]:
                 hi[a] = v
     return lo, hi
+
+
+def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None:
+    """The given robot, else the one a simulator's sidecar describes, else None."""
+    from objcat.scenes.record import camera_pose
+
+    if robot is not None:
+        return robot
+    pose = camera_pose(path)
+    if pose is None:
+        return None
+    try:
+        return RobotGeometry.from_pose(pose)
+    except (TypeError, ValueError):
+        return None
