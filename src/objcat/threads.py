@@ -12,6 +12,8 @@ docs/dask.md, "Where the time went"). Unset, every pool uses all cores as before
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 ENV = "OMP_NUM_THREADS"
 
@@ -39,3 +41,22 @@ def limit_numba() -> None:
     imported (Numba reads ``NUMBA_NUM_THREADS`` once, and ignores the OpenMP variable)."""
     if THREADS:
         os.environ.setdefault("NUMBA_NUM_THREADS", str(min(THREADS, os.cpu_count() or 1)))
+
+
+@contextmanager
+def numba_threads(count: int) -> Iterator[None]:
+    """Numba's parallel loops on at most ``count`` threads inside the block (this thread
+    only; Numba's setting is thread-local), restored after it.
+
+    A parallel kernel on a small input (the normals of an image crop: a few ms of work)
+    loses more than it gains on a busy machine: its helper threads spin waiting for a
+    core, and the call waits for the slowest of them.
+    """
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(count, before)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)

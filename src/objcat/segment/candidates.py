@@ -40,6 +40,7 @@ from objcat.segment.support import (
     ransac_plane,
     support_plane,
 )
+from objcat.threads import numba_threads
 
 
 @dataclass(frozen=True)
@@ -230,9 +231,11 @@ class CandidateExtractor:
         """Support planes and candidates of one frame (indices into ``cloud``).
 
         BLAS is held to one thread: every product here is thin (N x 3 by 3 x k), where
-        threads only add start-up and, on a busy machine, contention (40x slower).
+        threads only add start-up and, on a busy machine, contention (40x slower). So is
+        Numba: the patches' normals of a crop take 4 ms on one thread and 12-40 ms of
+        CPU on two under load (helper threads spinning for a core).
         """
-        with threadpool_limits(1, user_api="blas"):
+        with threadpool_limits(1, user_api="blas"), numba_threads(1):
             return self._extract(cloud, robot, scene)
 
     def _extract(self, cloud: Cloud, robot: RobotGeometry | None,
