@@ -137,7 +137,7 @@ class PatchGrouper:
             largest[first[0]] = keys[order][first[1]] % (n + 1)
             fill = largest[clusters[left]]
             out[left] = np.where(fill >= 0, fill, n + clusters[left])
-        return _compact(out)
+        return _compact(np.ascontiguousarray(out, dtype=np.int64))
 
     def patches(self, grid: np.ndarray, plane_labels: np.ndarray,
                 clusters: np.ndarray) -> np.ndarray:
@@ -156,33 +156,63 @@ class PatchGrouper:
         ids = np.where(curved > 0, curved.astype(np.int64) - 1 + offset, planar)
         flat = ids.reshape(-1)
         valid = flat >= 0
-        uniq, inverse, counts = np.unique(flat[valid], return_inverse=True,
-                                          return_counts=True)
+        # ids are small (plane x cluster, then components): counting beats sorting
+        counts = np.bincount(flat[valid], minlength=1)
         keep = counts >= self.min_patch
-        new = np.full(len(uniq), NONE, dtype=np.int64)
-        new[keep] = np.arange(int(keep.sum()))
+        new = np.full(len(counts), NONE, dtype=np.int64)
+        new[keep] = np.arange(int(keep.sum()))  # renumbered in id order
         out = np.full(flat.shape, NONE, dtype=np.int64)
-        out[valid] = new[inverse]
+        out[valid] = new[flat[valid]]
         return out.reshape(clusters.shape)
 
 
 def _patch_planes(points: np.ndarray, patches: np.ndarray, n: int
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Centroid and unit normal (towards the sensor) of each patch, by PCA."""
-    valid = patches >= 0
-    idx, pts = patches[valid], points[valid]
-    count = np.bincount(idx, minlength=n).astype(float)
-    centroid = np.stack([np.bincount(idx, pts[:, k], n) for k in range(3)], 1) / count[:, None]
-    d = pts - centroid[idx]
-    cov = np.empty((n, 3, 3))
-    for i in range(3):
-        for j in range(i, 3):
-            cov[:, i, j] = cov[:, j, i] = np.bincount(idx, d[:, i] * d[:, j], n)
+    centroid, cov = _patch_moments(np.ascontiguousarray(points, dtype=np.float64),
+                                   np.ascontiguousarray(patches, dtype=np.int64), n)
     _, vectors = np.linalg.eigh(cov)
     normal = vectors[:, :, 0]
     flip = np.einsum("ij,ij->i", normal, centroid) > 0  # towards the sensor at the origin
     normal[flip] *= -1
     return centroid, normal
+
+
+@numba.njit(cache=True)
+def _patch_moments(points: np.ndarray, patches: np.ndarray, n: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Centroid (n, 3) and scatter matrix about it (n, 3, 3) of each patch's points
+    (patch -1: none). Sums run in point order, as ``np.bincount``'s would."""
+    count = np.zeros(n)
+    total = np.zeros((n, 3))
+    for i in range(len(patches)):
+        p = patches[i]
+        if p >= 0:
+            count[p] += 1.0
+            for k in range(3):
+                total[p, k] += points[i, k]
+    centroid = np.empty((n, 3))
+    for p in range(n):
+        for k in range(3):
+            centroid[p, k] = total[p, k] / count[p]
+    cov = np.zeros((n, 3, 3))
+    for i in range(len(patches)):
+        p = patches[i]
+        if p >= 0:
+            d0 = points[i, 0] - centroid[p, 0]
+            d1 = points[i, 1] - centroid[p, 1]
+            d2 = points[i, 2] - centroid[p, 2]
+            cov[p, 0, 0] += d0 * d0
+            cov[p, 0, 1] += d0 * d1
+            cov[p, 0, 2] += d0 * d2
+            cov[p, 1, 1] += d1 * d1
+            cov[p, 1, 2] += d1 * d2
+            cov[p, 2, 2] += d2 * d2
+    for p in range(n):
+        cov[p, 1, 0] = cov[p, 0, 1]
+        cov[p, 2, 0] = cov[p, 0, 2]
+        cov[p, 2, 1] = cov[p, 1, 2]
+    return centroid, cov
 
 
 @numba.njit(cache=True)
@@ -259,24 +289,54 @@ def _flood(pts: np.ndarray, seeds: np.ndarray, clusters: np.ndarray, gap: float
 
 
 def _union(root: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Connected components of the graph with edges (a, b): each node's smallest member."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    n = len(root)
-    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
-    _, comp = connected_components(graph, directed=False)
-    return comp.astype(np.int64)
+    """Connected components of the graph with nodes 0..len(root)-1 and edges (a, b): a
+    component number per node, numbered in the order of their smallest members (as
+    ``scipy.sparse.csgraph.connected_components`` numbers them)."""
+    return _components(len(root), np.asarray(a, dtype=np.int64),
+                       np.asarray(b, dtype=np.int64))
 
 
+@numba.njit(cache=True)
+def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    parent = np.arange(n)
+    for e in range(len(a)):
+        x, y = a[e], b[e]
+        while parent[x] != x:
+            x = parent[x]
+        while parent[y] != y:
+            y = parent[y]
+        if x < y:
+            parent[y] = x
+        elif y < x:
+            parent[x] = y
+    out = np.empty(n, dtype=np.int64)
+    count = 0
+    for i in range(n):  # a root is its component's smallest member: it comes first
+        r = i
+        while parent[r] != r:
+            r = parent[r]
+        if r == i:
+            out[i] = count
+            count += 1
+        else:
+            out[i] = out[r]
+    return out
+
+
+@numba.njit(cache=True)
 def _compact(ids: np.ndarray) -> np.ndarray:
     """Renumber the non-negative ids 0, 1, ... in order of first appearance."""
     flat = ids.reshape(-1)
-    valid = flat >= 0
-    _, first, inverse = np.unique(flat[valid], return_index=True, return_inverse=True)
-    rank = np.argsort(np.argsort(first))
-    out = np.full(flat.shape, NONE, dtype=np.int64)
-    out[valid] = rank[inverse]
+    rank = np.full(flat.max() + 1 if len(flat) else 0, -1, dtype=np.int64)
+    out = np.full(flat.shape, -1, dtype=np.int64)
+    count = 0
+    for i in range(len(flat)):
+        k = flat[i]
+        if k >= 0:
+            if rank[k] < 0:
+                rank[k] = count
+                count += 1
+            out[i] = rank[k]
     return out.reshape(ids.shape)
 
 
@@ -303,7 +363,10 @@ def join_occluded(grid: np.ndarray, plane_labels: np.ndarray, parts: list[np.nda
     # one (part, plane) face per planar patch of each part, all fitted in one pass
     pixels = np.flatnonzero((owner >= 0) & (labels >= 0))
     key = owner[pixels] * (int(labels.max(initial=0)) + 1) + labels[pixels]
-    keys, face_of, counts = np.unique(key, return_inverse=True, return_counts=True)
+    present = np.bincount(key, minlength=1)  # small keys: counting beats sorting
+    keys = np.flatnonzero(present)
+    counts = present[keys]
+    face_of = (np.cumsum(present > 0) - 1)[key]
     centroid, normal = _patch_planes(flat_pts[pixels], face_of.astype(np.int64), len(keys))
     big = np.flatnonzero(counts >= min_patch)
     faces = [(int(keys[f] // (int(labels.max(initial=0)) + 1)), centroid[f], normal[f])
