@@ -124,29 +124,54 @@ def _number_by_size(groups: np.ndarray, min_size: int) -> np.ndarray:
 
 def points_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Odd-even (crossing number) test of (N, 2) points against a (K, 2) polygon."""
-    pts = np.asarray(points, dtype=np.float64)
-    poly = np.asarray(polygon, dtype=np.float64)
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    poly = np.ascontiguousarray(polygon, dtype=np.float64)
     if len(poly) < 3:
         return np.zeros(len(pts), dtype=bool)
-    x0, y0 = poly[:, 0], poly[:, 1]
-    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
-    px, py = pts[:, :1], pts[:, 1:2]
-    straddles = (y0 > py) != (y1 > py)  # (N, K)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cross_x = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
-    return (straddles & (px < cross_x)).sum(axis=1) % 2 == 1
+    return _points_in_polygon(pts, poly)
+
+
+@njit(cache=True)
+def _points_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Compiled :func:`points_in_polygon`: the (N, K) temporaries of the vectorised
+    test cost more than the test on the small sampled sets and hulls here."""
+    k = len(poly)
+    out = np.empty(len(pts), dtype=np.bool_)
+    for i in range(len(pts)):
+        px, py = pts[i, 0], pts[i, 1]
+        crossings = 0
+        for e in range(k):
+            x0, y0 = poly[e, 0], poly[e, 1]
+            x1, y1 = poly[(e + 1) % k, 0], poly[(e + 1) % k, 1]
+            if (y0 > py) != (y1 > py) and px < x0 + (py - y0) * (x1 - x0) / (y1 - y0):
+                crossings += 1
+        out[i] = crossings % 2 == 1
+    return out
 
 
 def edge_distance(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Distance of (N, 2) points to the nearest edge of a closed (K, 2) polygon."""
-    a = np.asarray(polygon, dtype=np.float64)
-    b = np.roll(a, -1, axis=0)
-    ab = b - a
-    length2 = np.maximum((ab**2).sum(axis=1), 1e-18)
-    rel = points[:, None, :] - a[None]  # (N, K, 2)
-    t = np.clip((rel * ab[None]).sum(axis=2) / length2, 0.0, 1.0)
-    nearest = rel - t[..., None] * ab[None]
-    return np.sqrt((nearest**2).sum(axis=2)).min(axis=1)
+    return _edge_distance(np.ascontiguousarray(points, dtype=np.float64),
+                          np.ascontiguousarray(polygon, dtype=np.float64))
+
+
+@njit(cache=True)
+def _edge_distance(pts: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Compiled :func:`edge_distance` (same arithmetic, no (N, K, 2) temporaries)."""
+    k = len(a)
+    out = np.full(len(pts), np.inf)
+    for e in range(k):
+        ax, ay = a[e, 0], a[e, 1]
+        bx, by = a[(e + 1) % k, 0] - ax, a[(e + 1) % k, 1] - ay
+        length2 = max(bx * bx + by * by, 1e-18)
+        for i in range(len(pts)):
+            rx, ry = pts[i, 0] - ax, pts[i, 1] - ay
+            t = min(max((rx * bx + ry * by) / length2, 0.0), 1.0)
+            nx, ny = rx - t * bx, ry - t * by
+            d = np.sqrt(nx * nx + ny * ny)
+            if d < out[i]:
+                out[i] = d
+    return out
 
 
 def inside_fraction(points: np.ndarray, centroid: np.ndarray, basis: np.ndarray,
