@@ -34,6 +34,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cv.add_argument("--seed", type=int, default=0, help="seed of the fold shuffle")
     cv.add_argument("--group-by", choices=("none", "scene", "instance"), default="none",
                     help="keep the examples of one scene (or object instance) in one fold")
+    cv.add_argument("--intervals", action="store_true",
+                    help="a rule's bin constants may widen to intervals of consecutive "
+                         "bins (p(B,R), in_bins(R,Lo,Hi))")
+    cv.add_argument("--multiclass", action="store_true",
+                    help="also build one ordered theory for all classes from each fold's "
+                         "one-vs-rest theories (objcat.ilp.multiclass) and compare the two "
+                         "on the same folds (stratified on the class)")
     cv.add_argument("--json", action="store_true", help="print JSON")
     add_execution_arguments(cv)
     cv.set_defaults(func=run_crossval)
@@ -88,7 +95,10 @@ def run_crossval(args: argparse.Namespace) -> int:
         raise InputError(args.dataset, "one-vs-rest needs examples of at least two classes")
     problems = make_problems(dataset.facts, plane_sets(dataset),
                              [e.cls for e in dataset.examples.examples],
-                             {**dict(settings_lines(preset(args.preset))), "noise": args.noise})
+                             {**dict(settings_lines(preset(args.preset))), "noise": args.noise,
+                              **({"intervals": True} if args.intervals else {})})
+    if args.multiclass:
+        return _run_multiclass(problems, args, dataset.groups(args.group_by))
     with executor_from_args(args) as executor:
         cv = crossvalidate(problems, classes, args.folds, args.seed,
                            dataset.groups(args.group_by), executor)
@@ -98,6 +108,23 @@ def run_crossval(args: argparse.Namespace) -> int:
         print_table(cv_rows(cv), ["class", "accuracy %", "precision %", "recall %", "rules",
                                   "compression"])
         print(f"{args.folds}-fold cross-validation in {cv.seconds:.1f} s")
+    return 0
+
+
+def _run_multiclass(problems, args: argparse.Namespace, groups) -> int:
+    from objcat.experiments.crossval import compare_multiclass
+
+    with executor_from_args(args) as executor:
+        result = compare_multiclass(problems, args.folds, args.seed, groups, executor)
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print_table(result.rows(), ["class", "one-vs-rest accuracy %",
+                                    "multi-class accuracy %", "one-vs-rest rules",
+                                    "multi-class rules"])
+        print(f"one-vs-rest with the default class for examples no rule covers: "
+              f"{result.to_dict()['correct']['one_vs_rest_default']} % given their class")
+        print(f"{args.folds}-fold cross-validation in {result.seconds:.1f} s")
     return 0
 
 

@@ -27,9 +27,12 @@ from objcat.experiments.descriptor import plane_set_descriptor
 from objcat.io.atomic import atomic_write_text
 from objcat.parallel import Executor
 from objcat.relational.dataset import (
+    ARENA_OPTIONS,
+    ARENA_RENAME,
     BuildOptions,
     analyse_scene_file,
     load_dataset,
+    parts_path,
     plane_owners,
     scene_examples,
     scene_files,
@@ -38,9 +41,16 @@ from objcat.relational.dataset import (
 from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import FactBase
 from objcat.relational.truth import NOT_A_CLASS
-from objcat.scenes.generate import ARENA, generate_scene, render_scene, scene_record, scene_rng
+from objcat.scenes.generate import (
+    ARENA,
+    CAMERAS,
+    SceneConfig,
+    generate_scene,
+    render_scene,
+    scene_record,
+    scene_rng,
+)
 from objcat.scenes.record import read_record, sidecar_path, write_frame
-from objcat.segment import KINECT_FAR_PARAMS
 from objcat.sensors.presets import get_sensor
 
 EXTRAS_FILE = "extras.json"
@@ -49,13 +59,16 @@ ARENA_CLASSES = ("staircase", "step", "wall", "box", "pitch_ramp", "roll_ramp")
 FLOOR_CLASSES = ARENA_CLASSES + ("spiral_staircase",)
 """Simulated floor objects: the paper's classes and spiral staircases (robustness)."""
 PAPER_CLASSES = ("staircase", "step", "wall", "box", "ramp")
-RAMPS = {"pitch_ramp": "ramp", "roll_ramp": "ramp"}
+RAMPS = dict(ARENA_RENAME)
 """The paper's five arena classes: its 'pitch/roll ramp' is one class."""
 BUILD = BuildOptions(skip_classes=NOT_A_CLASS + ("clutter",))
 """How real scene files (mOSD, at tabletop range) become examples."""
-ARENA_BUILD = replace(BUILD, segmentation=KINECT_FAR_PARAMS)
-"""How simulated arena scenes become examples: their objects stand 1.2-4 m from the
-Kinect, where the tabletop segmentation drops most far planes (KINECT_FAR_PARAMS)."""
+ARENA_BUILD = ARENA_OPTIONS
+"""How simulated arena scenes become examples (``objcat dataset build`` picks the same
+for arena scenes: :data:`objcat.relational.dataset.ARENA_OPTIONS`)."""
+
+
+_ORIGINAL = {"camera": "low", "catalogue": "random"}
 
 
 @dataclass(frozen=True)
@@ -70,9 +83,33 @@ class SimulationSpec:
     instances: int = 0
     sensor: str = "kinect"
     noise: bool = True
+    camera: str = "mast"
+    """The camera mount (:data:`objcat.scenes.generate.CAMERAS`): ``mast``, a rescue
+    robot's sensor 0.7-1.5 m up pitched 20-60 degrees down at the objects (the default
+    since issue 19's decomposition), or ``low`` (0.3-0.8 m, 0-20 degrees, before)."""
+    catalogue: str = "nist"
+    """The floor objects' generators: ``nist``, the NIST arena's standard elements
+    (:mod:`objcat.scenes.nist`, the default since issue 19), or ``random`` (the wide
+    ranges of :mod:`objcat.scenes.arena`, before)."""
+
+    def config(self) -> SceneConfig:
+        """The scene family these scenes are drawn from."""
+        if self.camera not in CAMERAS:
+            raise InputError("camera", f"must be one of {', '.join(CAMERAS)}, got "
+                             f"{self.camera!r}")
+        return replace(ARENA, floor_classes=self.floor_classes, objects=self.objects,
+                       instances=self.instances, instance_seed=self.seed,
+                       catalogue=self.catalogue, **CAMERAS[self.camera])
 
     def to_dict(self) -> dict:
-        return json.loads(to_json(asdict(self)))
+        """The spec as JSON data; ``camera`` and ``catalogue`` at their original values
+        (``low``, ``random``) are left out, so specs written before they existed still
+        name the same cached scenes."""
+        data = json.loads(to_json(asdict(self)))
+        for key, original in _ORIGINAL.items():
+            if data.get(key) == original:
+                del data[key]
+        return data
 
     @property
     def name(self) -> str:
@@ -157,25 +194,33 @@ def analyse_scene(item: tuple[str, int, str], options: BuildOptions,
                      tuple(descriptors))
 
 
-def simulate_to(index: int, spec: SimulationSpec, folder: Path) -> Path:
-    """Scene ``index`` of the spec's run as PCD + sidecar (kept if already there)."""
+def simulate_to(index: int, spec: SimulationSpec, folder: Path, parts: bool = False) -> Path:
+    """Scene ``index`` of the spec's run as PCD + sidecar (kept if already there); with
+    ``parts`` also the simulator's per-pixel surface part ids (``.parts.npz``, for oracle
+    planes; the scene is rendered again, identically, when only they are missing)."""
     stem = folder / f"scene_{index:04d}"
     pcd = stem.with_suffix(".pcd")
-    if pcd.is_file() and stem.with_suffix(".json").is_file():
+    if pcd.is_file() and stem.with_suffix(".json").is_file() and (
+            not parts or parts_path(pcd).is_file()):
         return pcd
     sensor = get_sensor(spec.sensor)
-    config = replace(ARENA, floor_classes=spec.floor_classes, objects=spec.objects,
-                     instances=spec.instances, instance_seed=spec.seed)
+    config = spec.config()
     rng = scene_rng(spec.seed, index)
     scene = generate_scene(config, sensor, rng)
     rendering = render_scene(scene, sensor, int(rng.integers(2**31)), spec.noise)
     record = scene_record(scene, rendering, sensor, index, spec.seed, spec.noise)
+    if parts:
+        ids = np.where(rendering.object_id >= 0,
+                       rendering.object_id * 1000 + rendering.part_id, -1).astype(np.int32)
+        tmp = stem.with_name(stem.name + ".parts.tmp.npz")
+        np.savez_compressed(tmp, parts=ids)
+        os.replace(tmp, parts_path(pcd))
     return write_frame(stem, rendering.cloud.with_(normals=None), record)
 
 
 def _simulated_scene(index: int, spec: SimulationSpec, folder: Path,
                      options: BuildOptions) -> SceneData:
-    path = simulate_to(index, spec, folder)
+    path = simulate_to(index, spec, folder, options.planes == "oracle")
     return analyse_scene((str(path), index, path.stem), options, spec.class_map,
                          _kept(spec))
 

@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from objcat.errors import InputError, check_positive
+from objcat.shape.calibration import Calibration
 from objcat.shape.classes import extent_limits, fits_upright, holds
 
 
@@ -159,10 +160,14 @@ class Classification:
 class ShapeClassifier:
     """kNN over database views. k: neighbours that vote; size_prior: drop classes that
     cannot hold the query; tolerance: relative slack of the prior; upright_tolerance:
-    relative slack of the upright-box prior (queries with an ``upright`` box)."""
+    relative slack of the upright-box prior (queries with an ``upright`` box);
+    upright_fallback: when an upright box fits no class, fall back to the
+    view-independent prior (True) or answer nothing (False: an object standing on a plane
+    whose height no class has is none of them: a furniture fragment, clutter)."""
 
     def __init__(self, k: int = 5, size_prior: bool = True, tolerance: float = 0.15,
-                 rank: int = 64, upright_tolerance: float = 0.2):
+                 rank: int = 64, upright_tolerance: float = 0.2,
+                 upright_fallback: bool = True):
         check_positive("k", k)
         check_positive("tolerance", tolerance, allow_zero=True)
         check_positive("upright_tolerance", upright_tolerance, allow_zero=True)
@@ -171,13 +176,20 @@ class ShapeClassifier:
         self.tolerance = tolerance
         self.rank = rank
         self.upright_tolerance = upright_tolerance
+        self.upright_fallback = upright_fallback
 
     def fit(self, descriptors: np.ndarray, classes: np.ndarray, models: np.ndarray,
             views: np.ndarray, class_max: dict[str, np.ndarray],
-            class_min: dict[str, np.ndarray] | None = None) -> ShapeClassifier:
+            class_min: dict[str, np.ndarray] | None = None,
+            extents: np.ndarray | None = None,
+            calibration: Calibration | None = None) -> ShapeClassifier:
         """descriptors (n, d) with per-row class, model and view; class_max / class_min:
         class -> its largest / smallest [width, depth, height] (class_max in any order;
-        the upright prior needs both, in this order)."""
+        the upright prior needs both, in this order); extents: each view's principal
+        extents (n, 3) (for the held-out calibration); calibration: the map of the
+        winning vote share to a probability (None: raw vote shares)."""
+        self.extents_ = None if extents is None else np.asarray(extents, float)
+        self.calibration_ = calibration
         self.classes_ = np.asarray(classes)
         self.models_ = np.asarray(models)
         self.views_ = np.asarray(views)
@@ -195,12 +207,18 @@ class ShapeClassifier:
         return self
 
     @classmethod
-    def from_database(cls, db, **params) -> ShapeClassifier:
+    def from_database(cls, db, calibrate: bool = True, **params) -> ShapeClassifier:
+        """The classifier of a database's views; ``calibrate``: apply the calibration
+        stored in it (``objcat models calibrate``), when it has a current one."""
         table = db.view_table()
         ranges = db.class_sizes()
+        calibration = db.calibration() if calibrate else None
+        if calibration is not None and calibration.views != len(table.classes):
+            calibration = None  # fitted before models were added: stale
         return cls(**params).fit(table.descriptors, table.classes, table.models,
                                  table.views, {c: hi for c, (_, hi) in ranges.items()},
-                                 {c: lo for c, (lo, _) in ranges.items()})
+                                 {c: lo for c, (lo, _) in ranges.items()},
+                                 table.extents, calibration)
 
     def allowed_classes(self, extents: np.ndarray | None,
                         upright: np.ndarray | None = None) -> list[str]:
@@ -211,7 +229,7 @@ class ShapeClassifier:
         if upright is not None:
             fit = [c for c in self.class_names_ if c not in self.class_ranges_
                    or fits_upright(*self.class_ranges_[c], upright, self.upright_tolerance)]
-            if fit:
+            if fit or not self.upright_fallback:
                 return fit
         if extents is None:
             return list(self.class_names_)
@@ -220,10 +238,12 @@ class ShapeClassifier:
 
     def classify(self, descriptor: np.ndarray, extents: np.ndarray | None = None,
                  exclude_model: str | None = None,
-                 upright: np.ndarray | None = None) -> Classification:
+                 upright: np.ndarray | None = None,
+                 calibrated: bool = True) -> Classification:
         """Rank classes for one view descriptor; ``extents`` feed the size prior, and
         ``upright`` ([length, width, height] on a support plane) its upright form;
-        ``exclude_model`` leaves one model's views out (leave-one-model-out)."""
+        ``exclude_model`` leaves one model's views out (leave-one-model-out);
+        ``calibrated``: scores through the fitted calibration (when there is one)."""
         allowed_classes = self.allowed_classes(extents, upright)
         lookup = np.isin(self.class_names_, allowed_classes)
         mask = lookup[self.class_codes_]
@@ -231,11 +251,14 @@ class ShapeClassifier:
             code = np.searchsorted(self.model_names_, exclude_model)
             if code < len(self.model_names_) and self.model_names_[code] == exclude_model:
                 mask &= self.model_codes_ != code
+        if not allowed_classes:
+            return Classification([], [], list(self.class_names_))
         index, distance = self.index_.kneighbors(descriptor, self.k, mask)
-        return self._vote(index, distance, allowed_classes)
+        return self._vote(index, distance, allowed_classes,
+                          self.calibration_ if calibrated else None)
 
-    def _vote(self, index: np.ndarray, distance: np.ndarray,
-              allowed: list[str]) -> Classification:
+    def _vote(self, index: np.ndarray, distance: np.ndarray, allowed: list[str],
+              calibration: Calibration | None = None) -> Classification:
         weights = 1.0 / (distance + 1e-6)
         scores: dict[str, float] = {}
         for i, w in zip(index, weights, strict=True):
@@ -243,11 +266,29 @@ class ShapeClassifier:
         total = sum(scores.values()) or 1.0
         ranking = sorted(((c, s / total) for c, s in scores.items()),
                          key=lambda cs: (-cs[1], cs[0]))
+        if calibration is not None and ranking:
+            if len(distance) and distance[0] > calibration.max_distance:
+                ranking = [(c, 0.0) for c, _ in ranking]  # like no view it was fitted on
+            else:
+                ranking = calibrated_ranking(ranking, calibration)
         neighbours = [Neighbour(str(self.models_[i]), str(self.classes_[i]),
                                 int(self.views_[i]), float(d))
                       for i, d in zip(index, distance, strict=True)]
         dropped = [c for c in self.class_names_ if c not in allowed]
         return Classification(ranking, neighbours, dropped)
+
+
+def calibrated_ranking(ranking: list[tuple[str, float]], calibration: Calibration
+                       ) -> list[tuple[str, float]]:
+    """The winner's raw vote share through the calibration; the other classes share the
+    rest in proportion to their votes (nothing when the winner had every vote: the rest
+    is the chance that the answer is none of these, so scores may sum below 1)."""
+    top, share = ranking[0]
+    p = float(calibration(share))
+    rest = 1.0 - share
+    out = [(top, p)]
+    out += [(c, s * (1.0 - p) / rest if rest > 1e-12 else 0.0) for c, s in ranking[1:]]
+    return out
 
 
 # Fused single-pass kernels: one read of each matrix per query. (Multi-threaded BLAS
