@@ -10,6 +10,7 @@ from objcat.io import read_cloud
 from objcat.scene.evaluate import evaluate_frame, ground_truth
 from objcat.scene.pipeline import ScenePipeline
 from objcat.segment.candidates import CandidateExtractor
+from objcat.segment.patches import _union
 
 
 def _extracted(path, segmenter: str) -> tuple[int, int, int]:
@@ -90,3 +91,18 @@ def test_cloud_behind_the_camera_is_one_clear_error():
     points = np.stack([(u - 80) / 150, (v - 60) / 150, np.full_like(u, -1.2)], axis=-1)
     with pytest.raises(InputError, match="optical frame"):
         CandidateExtractor().extract(Cloud(points=points))
+
+
+def test_union_numbers_components_as_scipy_does():
+    """Group ids feed tie-breaks downstream: the compiled union-find must number the
+    components as ``connected_components`` does (in order of their smallest node)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n, m = int(rng.integers(1, 30)), int(rng.integers(0, 40))
+        a, b = rng.integers(0, n, m), rng.integers(0, n, m)
+        graph = coo_matrix((np.ones(m), (a, b)), shape=(n, n))
+        expected = connected_components(graph, directed=False)[1]
+        assert (_union(np.arange(n), a, b) == expected).all()

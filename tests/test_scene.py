@@ -225,6 +225,18 @@ def test_points_in_polygon_matches_matplotlib():
     assert (ours == expected)[~near_edge].all()
 
 
+def test_edge_distance_matches_densely_sampled_edges():
+    rng = np.random.default_rng(7)
+    angles = np.sort(rng.uniform(0, 2 * np.pi, 7))
+    polygon = np.column_stack([np.cos(angles), np.sin(angles)]) * rng.uniform(0.5, 1, (7, 1))
+    pts = rng.uniform(-1.5, 1.5, (400, 2))
+    t = np.linspace(0, 1, 20001)[:, None]
+    ends = zip(polygon, np.roll(polygon, -1, 0), strict=True)
+    samples = np.vstack([a + t * (b - a) for a, b in ends])
+    expected, _ = cKDTree(samples).query(pts)
+    assert np.allclose(edge_distance(pts, polygon), expected, atol=2e-4)
+
+
 def test_occluded_foot_sees_the_occluder():
     z = np.full((20, 10, 3), np.nan)
     z[2:8, 2:8] = [0, 0, 2.0]  # far object, bottom edge at row 7
