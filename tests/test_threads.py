@@ -38,3 +38,17 @@ def test_numba_pool_follows_omp_num_threads(omp, numba_threads):
                           "print(numba.get_num_threads())"],
                          env=env, capture_output=True, text=True, check=True)
     assert int(out.stdout) == numba_threads
+
+
+def test_numba_threads_holds_and_restores_the_pool_width():
+    import numba
+
+    from objcat.threads import numba_threads
+
+    before = numba.get_num_threads()
+    with numba_threads(1):
+        assert numba.get_num_threads() == 1
+    assert numba.get_num_threads() == before
+    with pytest.raises(RuntimeError), numba_threads(1):
+        raise RuntimeError("restored on the way out too")
+    assert numba.get_num_threads() == before
