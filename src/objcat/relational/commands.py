@@ -124,9 +124,7 @@ def run_build(args: argparse.Namespace) -> int:
                            step_subsets=not args.no_step_subsets,
                            support_examples=args.support_examples)
     dataset, facts, results = build_dataset(scene_files(args.scenes), args.out, options,
-                                            executor_from_args(args))
-    if args.aleph:
-        aleph.write_aleph(dataset, facts, args.out / "aleph")
+                                            executor_from_args(args), aleph=args.aleph)
     planes = sum(r.planes for r in results)
     _print_summary(summary(dataset), args.json,
                    {"dataset": str(args.out), "scenes": len(results), "planes": planes,

@@ -14,7 +14,10 @@ then reuses for staircases.
 
 A dataset is a folder: ``examples.json`` (:mod:`objcat.relational.examples`) and
 ``facts.pl`` (the background facts of every scene, readable by any Prolog and by
-:func:`objcat.relational.facts.read_facts`), both written atomically.
+:func:`objcat.relational.facts.read_facts`), and with ``aleph`` the ALEPH files in
+``aleph/``. The folder is built whole in a hidden sibling and swapped in
+(:func:`objcat.io.atomic.atomic_folder`): an interrupted build leaves the previous
+dataset, never a mix of two builds.
 """
 
 from __future__ import annotations
@@ -30,9 +33,10 @@ import numpy as np
 
 from objcat.errors import InputError
 from objcat.geometry.plane import Plane
-from objcat.io.atomic import atomic_write_text
+from objcat.io.atomic import atomic_folder, atomic_write_text, check_output
 from objcat.io.clouds import read_cloud
 from objcat.parallel import Executor
+from objcat.relational.aleph import write_aleph
 from objcat.relational.describe import describe
 from objcat.relational.examples import Example, ExampleSet, load_examples, save_examples
 from objcat.relational.facts import FactBase, read_facts
@@ -42,6 +46,9 @@ from objcat.segment import KINECT_PARAMS, SegmentationParams, segment_planes
 
 EXAMPLES_FILE = "examples.json"
 FACTS_FILE = "facts.pl"
+ALEPH_FOLDER = "aleph"
+DATASET_ENTRIES = (EXAMPLES_FILE, FACTS_FILE, ALEPH_FOLDER)
+"""What a build writes; anything else in an existing dataset folder is carried over."""
 
 
 @dataclass(frozen=True)
@@ -192,13 +199,13 @@ def _stored_path(file: Path, out_dir: Path) -> str:
 
 
 def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
-                  options: BuildOptions | None = None, executor: Executor | None = None
-                  ) -> tuple[ExampleSet, FactBase, list[SceneResult]]:
-    """Build and write a dataset folder from scene files; returns what was written."""
+                  options: BuildOptions | None = None, executor: Executor | None = None,
+                  *, aleph: bool = False) -> tuple[ExampleSet, FactBase, list[SceneResult]]:
+    """Build and write a dataset folder from scene files (with ``aleph``, the ALEPH files
+    in its ``aleph/``); returns what was written. The folder appears whole or not at all.
+    """
     options = options or BuildOptions()
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputError(out, "exists and is not a folder")
+    out = check_output(out_dir, folder=True)
     dataset = ExampleSet(segmentation=asdict(options.segmentation),
                          description=options.description.to_dict())
     items = []
@@ -218,7 +225,10 @@ def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.Pat
             examples += result.examples
             results.append(result)
     dataset = dataset.with_examples(dict.fromkeys(examples))  # drop duplicates, keep order
-    write_dataset(out, dataset, facts)
+    with atomic_folder(out, DATASET_ENTRIES) as tmp:
+        write_dataset(tmp, dataset, facts)
+        if aleph:
+            write_aleph(dataset, facts, tmp / ALEPH_FOLDER)
     return dataset, facts, results
 
 
