@@ -12,6 +12,7 @@ import numpy as np
 
 from objcat.cloud import Cloud
 from objcat.console import print_table
+from objcat.errors import seed_argument
 from objcat.io.clouds import write_cloud
 from objcat.io.commands import picture_of, summarise
 from objcat.io.pictures import save_png
@@ -23,7 +24,7 @@ KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
 def register(subparsers: argparse._SubParsersAction) -> None:
     demo = subparsers.add_parser("demo", help="run objcat end to end on built-in defaults")
     demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=seed_argument, default=0)
     demo.set_defaults(func=run_demo)
 
 

@@ -6,6 +6,8 @@ parameter). Everything else is a bug and is allowed to show a traceback.
 
 from __future__ import annotations
 
+import argparse
+import math
 from os import PathLike
 
 
@@ -27,7 +29,18 @@ class InputError(ObjcatError, ValueError):
 
 def check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
     """Validate a numeric parameter; raise InputError naming it when it is out of range."""
-    if value != value or value < 0 or (value == 0 and not allow_zero):  # NaN-safe
+    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise InputError(name, f"must be {bound}, got {value!r}")
+        raise InputError(name, f"must be a finite number {bound}, got {value!r}")
+    return value
+
+
+def seed_argument(text: str) -> int:
+    """An argparse ``type`` for seeds: NumPy's generators take integers >= 0 only."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0 or value >= 2**63:
+        raise argparse.ArgumentTypeError(f"must be an integer from 0 to 2**63 - 1, got {text}")
     return value

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from objcat.console import print_json, print_table
-from objcat.errors import InputError
+from objcat.errors import InputError, seed_argument
 from objcat.experiments.crossval import CrossValidation, crossvalidate
 from objcat.experiments.data import open_dataset
 from objcat.experiments.experiments import EXPERIMENTS, SIZES, headline, run_experiment
@@ -26,7 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cv.add_argument("--folds", type=int, default=10)
     cv.add_argument("--noise", type=int, default=0,
                     help="negatives a rule may cover (ALEPH's noise, default 0)")
-    cv.add_argument("--seed", type=int, default=0, help="seed of the fold shuffle")
+    cv.add_argument("--seed", type=seed_argument, default=0, help="seed of the fold shuffle")
     cv.add_argument("--group-by", choices=("none", "scene", "instance"), default="none",
                     help="keep the examples of one scene (or object instance) in one fold")
     cv.add_argument("--json", action="store_true", help="print JSON")
@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ex.add_argument("name", choices=sorted(EXPERIMENTS))
     ex.add_argument("--out", type=Path, required=True, help="report folder")
     ex.add_argument("--size", choices=sorted(SIZES), default="small")
-    ex.add_argument("--seed", type=int, default=0)
+    ex.add_argument("--seed", type=seed_argument, default=0)
     ex.add_argument("--cache", type=Path, help="dataset cache (default OUT/datasets)")
     ex.add_argument("--mosd", type=Path, help="mOSD learn folder (for the mosd experiment)")
     ex.add_argument("--json", action="store_true", help="print results.json")

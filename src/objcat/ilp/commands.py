@@ -23,6 +23,7 @@ from objcat.ilp.problem import EVALFNS, SEARCHES, Problem, _examples, add_clause
 from objcat.ilp.prolog import read_file
 from objcat.ilp.terms import Struct, format_term, indicator
 from objcat.ilp.theory import Theory, cover_line, read_theory
+from objcat.io.atomic import check_output
 
 
 def register(subparsers) -> None:
@@ -66,6 +67,7 @@ def _add_background(kb: KnowledgeBase, path: str) -> None:
 
 
 def run_learn(args: argparse.Namespace) -> int:
+    check_output(args.out)
     settings = {k: getattr(args, k) for k in ("i", "clauselength", "noise", "minpos",
                                               "minacc", "nodes", "evalfn", "search")}
     if Path(args.data).is_dir():

@@ -12,6 +12,7 @@ from objcat.cloud import Cloud
 from objcat.console import print_json, print_table
 from objcat.errors import InputError
 from objcat.geometry.mesh import Mesh
+from objcat.io.atomic import check_output
 from objcat.io.clouds import read_cloud
 from objcat.io.datasets import parse_scene_name, scene_from_cloud
 from objcat.io.meshes import MESH_FORMATS, read_mesh
@@ -132,6 +133,7 @@ def picture_of(cloud: Cloud, modes: tuple[str, ...] | None, source: Path) -> np.
 
 
 def run_view(args: argparse.Namespace) -> int:
+    check_output(args.out)
     if is_mesh_file(args.file):
         raise InputError(args.file, "is a mesh; objcat view draws point clouds and depth images")
     cloud = read_cloud(args.file, intrinsics=args.intrinsics)

@@ -8,6 +8,7 @@ from statistics import median
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError, check_positive
+from objcat.io.atomic import check_output
 from objcat.io.clouds import read_cloud
 from objcat.io.files import read_json
 from objcat.parallel import add_execution_arguments, executor_from_args
@@ -137,6 +138,7 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
+    check_output(args.out, folder=True)
     dataset, facts = load_dataset(args.dataset)
     if args.scenes is not None:
         check_positive("--scenes", args.scenes)

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from objcat.console import print_json, print_table, progress, to_json
-from objcat.errors import InputError
+from objcat.errors import InputError, seed_argument
 from objcat.io import read_cloud
-from objcat.io.atomic import atomic_write_text
+from objcat.io.atomic import atomic_write_text, check_output
 from objcat.io.files import read_json
 from objcat.scene.evaluate import (
     MOSD_CLASS_MAP,
@@ -66,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="points lower than this above a support belong to it (m)")
     p.add_argument("--k", type=int, default=5, help="kNN neighbours (default 5)")
     p.add_argument("--no-size-prior", action="store_true", help="kNN without the size prior")
-    p.add_argument("--seed", type=int, default=0, help="RANSAC seed")
+    p.add_argument("--seed", type=seed_argument, default=0, help="RANSAC seed")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.set_defaults(func=run_scene)
 
@@ -149,8 +149,8 @@ def run_scene(args: argparse.Namespace) -> int:
     robot = RobotGeometry.from_json_file(args.robot) if args.robot else None
     if not args.path.exists():
         raise InputError(args.path, "no such file or folder")
+    check_output(args.out, folder=True)
     pipeline = build_pipeline(args)
-    args.out.mkdir(parents=True, exist_ok=True)
     if args.path.is_file():
         result, _ = process(pipeline, args.path, args.out, robot)
         if args.json:

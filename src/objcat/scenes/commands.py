@@ -7,8 +7,8 @@ import time
 from pathlib import Path
 
 from objcat.console import print_json, print_table, to_json
-from objcat.errors import InputError
-from objcat.io.atomic import atomic_write_text
+from objcat.errors import InputError, seed_argument
+from objcat.io.atomic import atomic_write_text, check_output
 from objcat.io.pcd import write_pcd
 from objcat.io.pictures import render, save_png
 from objcat.parallel import add_execution_arguments, executor_from_args
@@ -25,7 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "parts) per scene; the same seed gives byte-identical files.")
     sim.add_argument("family", choices=sorted(CONFIGS))
     sim.add_argument("--scenes", type=int, default=10, help="number of scenes (default 10)")
-    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--seed", type=seed_argument, default=0)
     sim.add_argument("--sensor", choices=sorted(SENSORS), default="kinect")
     sim.add_argument("--out", type=Path, required=True, help="output folder")
     sim.add_argument("--start", type=int, default=0,
@@ -58,8 +58,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         raise InputError("--scenes", f"must be >= 1, got {args.scenes}")
     if args.start < 0:
         raise InputError("--start", f"must be >= 0, got {args.start}")
-    if args.out.exists() and not args.out.is_dir():
-        raise InputError(args.out, "exists and is not a folder")
+    check_output(args.out, folder=True)
     sensor = get_sensor(args.sensor)
     noise = not args.no_noise
     args.out.mkdir(parents=True, exist_ok=True)

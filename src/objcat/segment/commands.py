@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from objcat.console import print_json, print_table, to_json
-from objcat.io.atomic import atomic_write_text
+from objcat.io.atomic import atomic_write_text, check_output
 from objcat.io.clouds import read_cloud
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, STEREO_PARAMS
 from objcat.segment.region_growing import Segmentation, segment_planes
@@ -50,9 +50,11 @@ def plane_rows(segmentation: Segmentation) -> list[tuple]:
 
 
 def run_segment(args: argparse.Namespace) -> int:
+    for suffix in (".png", ".json"):
+        check_output(args.out / f"{args.file.stem}_planes{suffix}")
     cloud = read_cloud(args.file)
     scene = scene_name(args.file) if args.scene is None else (
-        int(args.scene) if str(args.scene).isdigit() else args.scene)
+        int(args.scene) if str(args.scene).isdecimal() else args.scene)
     segmentation = segment_planes(cloud, PRESETS[args.preset], scene=scene)
     stem = args.file.stem
     png = args.out / f"{stem}_planes.png"

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from objcat.console import print_json, print_table
-from objcat.errors import InputError, check_positive
+from objcat.errors import InputError, check_positive, seed_argument
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -28,7 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--descriptor", choices=DESCRIPTORS, default="sh")
     build.add_argument("--sensor", default="kinect",
                        help="sensor whose noise the views get (kinect, xtion, stereo, sr3000)")
-    build.add_argument("--seed", type=int, default=0)
+    build.add_argument("--seed", type=seed_argument, default=0)
     build.add_argument("--per-class", type=int, default=10, metavar="N",
                        help="procedural models per class (default 10)")
     build.add_argument("--class-table", type=Path, default=None, metavar="JSON",
