@@ -12,7 +12,6 @@ import os
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +30,7 @@ from objcat.ilp.terms import (
     var_name,
 )
 from objcat.io.atomic import atomic_write_text
+from objcat.io.files import read_text
 
 _RULE_COMMENT = re.compile(r"%\s*\[Rule (\d+)\]\s*\[Pos cover = (\d+) Neg cover = (\d+)\]")
 
@@ -136,10 +136,7 @@ def parse_theory(text: str, source: str = "<theory>") -> list[Theory]:
 
 
 def read_theory(path: str | os.PathLike[str]) -> list[Theory]:
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(path, "no such file") from None
+    text = read_text(path, "rules file")
     theories = parse_theory(text, str(path))
     if not theories:
         raise InputError(path, "no rules in the file")

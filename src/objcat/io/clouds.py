@@ -14,6 +14,7 @@ from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes
 from objcat.io.depth import read_depth_png, resolve_intrinsics, write_depth_png
+from objcat.io.files import check_readable
 from objcat.io.pcd import read_pcd, write_pcd
 from objcat.io.ply import read_ply, write_ply
 from objcat.sensors.intrinsics import Intrinsics
@@ -23,6 +24,7 @@ _NPZ_ARRAYS = ("points", "colors", "labels", "normals")
 
 def read_npz(path: str | os.PathLike[str]) -> Cloud:
     """A cloud saved by :func:`write_npz` (arrays ``points``, ``colors``... ``field_<name>``)."""
+    check_readable(path, "npz file")
     try:
         with np.load(path, allow_pickle=False) as data:
             if "points" not in data:
@@ -34,14 +36,24 @@ def read_npz(path: str | os.PathLike[str]) -> Cloud:
         raise InputError(path, f"not a readable npz file ({exc})") from None
     intrinsics = None
     if "intrinsics" in arrays:
-        intrinsics = Intrinsics(**json.loads(str(arrays.pop("intrinsics"))))
-    return Cloud(
-        points=arrays["points"],
-        **{k: arrays.get(k) for k in _NPZ_ARRAYS[1:]},
-        fields={k[6:]: v for k, v in arrays.items() if k.startswith("field_")},
-        intrinsics=intrinsics,
-        pose=arrays.get("pose", np.eye(4)),
-    )
+        try:
+            data = json.loads(str(arrays.pop("intrinsics")))
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise InputError(path, f"its 'intrinsics' array is not JSON ({exc})") from None
+        intrinsics = Intrinsics.from_dict(data, f"{path} (its 'intrinsics')")
+    for name, array in arrays.items():
+        if array.dtype.kind not in "biuf":
+            raise InputError(path, f"array {name!r} holds {array.dtype} values, not numbers")
+    try:
+        return Cloud(
+            points=arrays["points"],
+            **{k: arrays.get(k) for k in _NPZ_ARRAYS[1:]},
+            fields={k[6:]: v for k, v in arrays.items() if k.startswith("field_")},
+            intrinsics=intrinsics,
+            pose=arrays.get("pose", np.eye(4)),
+        )
+    except InputError as exc:  # the Cloud's own checks name no file
+        raise InputError(path, exc.problem) from None
 
 
 def write_npz(cloud: Cloud, path: str | os.PathLike[str]) -> None:
@@ -72,8 +84,7 @@ def read_cloud(path: str | os.PathLike[str],
     if suffix not in SUFFIXES:
         raise InputError(path, f"unknown point-cloud format {suffix!r} "
                          f"(known: {', '.join(SUFFIXES)})")
-    if not Path(path).exists():
-        raise InputError(path, "no such file")
+    check_readable(path, "point-cloud file")
     if suffix == ".png":
         return read_depth_png(path, intrinsics)
     cloud = _READERS[suffix](path)

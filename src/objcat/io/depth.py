@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from PIL import Image, UnidentifiedImageError
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes, atomic_write_text
+from objcat.io.files import check_readable
 from objcat.sensors.intrinsics import Intrinsics
 
 MM_PER_M = 1000.0
@@ -46,14 +48,19 @@ def resolve_intrinsics(path: str | os.PathLike[str],
 def read_depth_png(path: str | os.PathLike[str],
                    intrinsics: Intrinsics | str | os.PathLike[str] | None = None) -> Cloud:
     """A 16-bit millimetre depth PNG as an organized cloud (NaN where depth is 0)."""
+    check_readable(path, "PNG image")
     try:
-        with Image.open(path) as image:
-            image.load()
-            mode = image.mode
-            depth = np.asarray(image)
+        with warnings.catch_warnings():  # a huge image is refused, not decoded
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            with Image.open(path) as image:
+                image.load()
+                mode = image.mode
+                depth = np.asarray(image)
     except FileNotFoundError:
         raise InputError(path, "no such file") from None
-    except (UnidentifiedImageError, OSError, SyntaxError) as exc:
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise InputError(path, f"image too large ({exc})") from None
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
         raise InputError(path, f"not a readable PNG image ({exc})") from None
     if mode not in ("I;16", "I;16B", "I") or depth.ndim != 2:
         raise InputError(path, f"not a 16-bit depth image (PNG mode {mode}, expected I;16)")

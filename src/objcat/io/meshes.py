@@ -21,6 +21,7 @@ import numpy as np
 from objcat.errors import InputError
 from objcat.geometry.mesh import Mesh
 from objcat.io.atomic import atomic_write_bytes
+from objcat.io.files import check_readable, read_bytes
 
 MESH_FORMATS = (".off", ".stl", ".obj", ".ply")
 DEGENERATE_AREA = 1e-12
@@ -71,8 +72,7 @@ def read_mesh(path: str | os.PathLike[str]) -> Mesh:
     suffix = path.suffix.lower()
     if suffix not in MESH_FORMATS:
         raise InputError(path, f"unknown mesh format {suffix!r} (known: {', '.join(MESH_FORMATS)})")
-    if not path.is_file():
-        raise InputError(path, "no such file" if not path.exists() else "is not a file")
+    check_readable(path, "mesh file")
     try:
         if suffix == ".off":
             vertices, faces = read_off(path)
@@ -98,7 +98,7 @@ def read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and fan-triangulated faces of an OFF file (also COFF/NOFF: extra vertex
     columns and per-face colours are ignored)."""
     lines = [line.split("#", 1)[0].split() for line in
-             path.read_text(encoding="ascii", errors="replace").splitlines()]
+             read_bytes(path, "OFF file").decode("ascii", "replace").splitlines()]
     lines = [words for words in lines if words]
     if not lines or not lines[0][0].upper().endswith("OFF"):
         raise InputError(path, "not a readable OFF mesh (no OFF keyword)")

@@ -23,6 +23,8 @@ class Intrinsics:
     cy: float
 
     def __post_init__(self) -> None:
+        if not all(np.isfinite([self.fx, self.fy, self.cx, self.cy])):
+            raise InputError("intrinsics", f"fx, fy, cx and cy must be finite numbers: {self}")
         if self.width <= 0 or self.height <= 0 or self.fx <= 0 or self.fy <= 0:
             raise InputError("intrinsics", f"width, height, fx and fy must be > 0: {self}")
 
@@ -67,11 +69,25 @@ class Intrinsics:
     @classmethod
     def from_json_file(cls, path: str | Path) -> Intrinsics:
         """Read ``{"width", "height", "fx", "fy", "cx", "cy"}`` from a JSON file."""
+        from objcat.io.files import read_json  # io sits above sensors
+
+        return cls.from_dict(read_json(path), path)
+
+    @classmethod
+    def from_dict(cls, data: object, source: str | Path = "intrinsics") -> Intrinsics:
+        """The camera of a JSON object; errors name ``source`` (the file it came from)."""
         try:
-            data = json.loads(Path(path).read_text())
-            return cls(int(data["width"]), int(data["height"]), float(data["fx"]),
+            return cls(_integer(data["width"]), _integer(data["height"]), float(data["fx"]),
                        float(data["fy"]), float(data["cx"]), float(data["cy"]))
-        except FileNotFoundError:
-            raise InputError(path, "no such file") from None
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-            raise InputError(path, f"not an intrinsics JSON file ({exc})") from None
+        except InputError as exc:
+            raise InputError(source, exc.problem) from None
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
+            raise InputError(source, f"not intrinsics JSON ({type(exc).__name__}: {exc}; "
+                             "expected width, height, fx, fy, cx, cy)") from None
+
+
+def _integer(value: object) -> int:
+    """A whole number of pixels (1.5 or true are no image size)."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
+        raise ValueError(f"{value!r} is not a whole number")
+    return int(value)
