@@ -118,29 +118,66 @@ def parse_header(raw: bytes, path: str | os.PathLike[str]) -> PcdHeader:
 
 
 def _decode_ascii(payload: bytes, header: PcdHeader, path) -> list[np.ndarray]:
-    tokens = payload.split()
+    """One line per point, exactly the header's values on each; a value that does not fit
+    its field (-1 in U4, 300 in U1, 1e39 in F4) is an error, not a wrapped number."""
     per_point = sum(header.counts)
-    if len(tokens) < header.points * per_point:
-        raise InputError(path, f"ascii data has {len(tokens)} values, header promises "
-                         f"{header.points} points x {per_point} values (truncated?)")
-    table = np.array(tokens[: header.points * per_point]).reshape(header.points, per_point)
+    if header.points and not payload.rstrip(b" \t\r").endswith(b"\n"):
+        raise InputError(path, "ascii data ends inside a line (truncated?)")
+    lines = [line for line in payload.split(b"\n") if line.strip()]
+    if len(lines) != header.points:
+        raise InputError(path, f"ascii data has {len(lines)} lines, header promises "
+                         f"{header.points} points" + (" (truncated?)"
+                                                      if len(lines) < header.points else ""))
+    tokens = payload.split()
+    if len(tokens) != header.points * per_point:
+        bad = next(n for n, line in enumerate(lines) if len(line.split()) != per_point)
+        raise InputError(path, f"ascii point {bad} has {len(lines[bad].split())} values, "
+                         f"the header's fields need {per_point}")
+    table = np.array(tokens).reshape(header.points, per_point)
     record = np.empty(header.points, dtype=header.dtype)
     column = 0
-    try:
-        for i, count in enumerate(header.counts):
-            target = record.dtype[i].base
-            chunk = table[:, column:column + count]
-            # Parse through float64 for floats (handles "nan") and int64 for integers.
-            parsed = chunk.astype(np.float64 if target.kind == "f" else np.int64)
-            if header.fields[i] in ("rgb", "rgba") and target == np.float32:
-                values = _ascii_packed_colour(parsed)
-            else:
-                values = parsed.astype(target)
-            record[f"f{i}"] = values.reshape(record[f"f{i}"].shape)
-            column += count
-    except (ValueError, OverflowError) as exc:
-        raise InputError(path, f"ascii data has a value that is not a number ({exc})") from None
+    for i, count in enumerate(header.counts):
+        target = record.dtype[i].base
+        chunk = table[:, column:column + count]
+        name = f"{header.fields[i]!r} ({header.types[i]}{header.sizes[i]})"
+        if header.fields[i] in ("rgb", "rgba") and target == np.float32:
+            values = _ascii_packed_colour(_parse_floats(chunk, np.dtype(np.float64), name, path))
+        elif target.kind == "f":
+            values = _parse_floats(chunk, target, name, path)
+        else:
+            values = _parse_integers(chunk, target, name, path)
+        record[f"f{i}"] = values.reshape(record[f"f{i}"].shape)
+        column += count
     return _record_columns(record)
+
+
+def _parse_floats(chunk: np.ndarray, target: np.dtype, name: str, path) -> np.ndarray:
+    try:
+        parsed = chunk.astype(np.float64)
+    except ValueError as exc:
+        raise InputError(path, f"ascii field {name} has a value that is not a number "
+                         f"({exc})") from None
+    big = np.isinf(parsed) | (np.abs(np.nan_to_num(parsed)) > np.finfo(target).max)
+    if big.any():  # "inf" written as such is a value; 1e39 for a float32 is not
+        written = [v.decode("ascii", "replace") for v in chunk[big].tolist()]
+        wrong = [v for v in written if "inf" not in v.lower()]
+        if wrong:
+            raise InputError(path, f"ascii field {name}: {wrong[0]} is out of range")
+    return parsed.astype(target)
+
+
+def _parse_integers(chunk: np.ndarray, target: np.dtype, name: str, path) -> np.ndarray:
+    try:
+        parsed = np.array([int(v) for v in chunk.ravel().tolist()], dtype=object)
+    except ValueError as exc:
+        raise InputError(path, f"ascii field {name} has a value that is not an integer "
+                         f"({exc})") from None
+    info = np.iinfo(target)
+    outside = (parsed < info.min) | (parsed > info.max)
+    if outside.any():
+        raise InputError(path, f"ascii field {name}: {parsed[outside][0]} is outside "
+                         f"{info.min}..{info.max}")
+    return parsed.astype(target).reshape(chunk.shape)
 
 
 def _record_columns(record: np.ndarray) -> list[np.ndarray]:
