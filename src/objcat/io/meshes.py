@@ -73,21 +73,33 @@ def read_mesh(path: str | os.PathLike[str]) -> Mesh:
     if suffix not in MESH_FORMATS:
         raise InputError(path, f"unknown mesh format {suffix!r} (known: {', '.join(MESH_FORMATS)})")
     check_readable(path, "mesh file")
+    if suffix == ".ply":
+        check_ply_counts(read_bytes(path, "PLY file"), path)
     try:
         if suffix == ".off":
             vertices, faces = read_off(path)
         else:
             # force="mesh" joins the geometries of a multi-object file in world coordinates.
             loaded = trimesh.load(path, file_type=suffix[1:], process=False, force="mesh")
-            vertices = loaded.vertices
-            faces = getattr(loaded, "faces", np.empty((0, 3), np.int64))
+            vertices = np.asarray(loaded.vertices)
+            faces = np.asarray(getattr(loaded, "faces", np.empty((0, 3), np.int64)))
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 - trimesh raises anything on a corrupt file
         raise InputError(path, f"not a readable {suffix[1:].upper()} mesh "
                          f"({type(exc).__name__}: {exc})") from None
+    if vertices.ndim != 2 or vertices.shape[1:] != (3,) or not np.issubdtype(
+            vertices.dtype, np.number):
+        raise InputError(path, "mesh vertices are not x y z triples (a vertex with fewer "
+                         "coordinates?)")
     if len(faces) == 0:
         raise InputError(path, "mesh has no faces")
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise InputError(path, "mesh faces are not triangles of vertex indices")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        bad = faces[(faces < 0) | (faces >= len(vertices))].flat[0]
+        raise InputError(path, f"a face refers to vertex {bad}, but the mesh has "
+                         f"{len(vertices)} vertices (0..{len(vertices) - 1})")
     vertices, faces, _ = clean_soup(vertices, faces)
     if len(faces) == 0:
         raise InputError(path, "mesh has no faces (all are degenerate)")
@@ -110,8 +122,11 @@ def read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
             raise ValueError(f"{len(body)} lines for {n_vertices} vertices + {n_faces} faces")
         vertices = np.array([[float(v) for v in words[:3]] for words in body[:n_vertices]])
         triangles = []
-        for words in body[n_vertices:n_vertices + n_faces]:
+        for number, words in enumerate(body[n_vertices:n_vertices + n_faces]):
             corners = [int(i) for i in words[1:1 + int(words[0])]]
+            if len(corners) != int(words[0]) or len(corners) < 3:
+                raise ValueError(f"face {number} declares {words[0]} corners and lists "
+                                 f"{len(corners)}")
             triangles += [(corners[0], corners[k], corners[k + 1])
                           for k in range(1, len(corners) - 1)]
     except (IndexError, ValueError) as exc:
@@ -120,6 +135,36 @@ def read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if len(faces) and (faces.min() < 0 or faces.max() >= len(vertices)):
         raise InputError(path, "OFF face refers to a vertex that does not exist")
     return vertices.reshape(-1, 3), faces
+
+
+def check_ply_counts(raw: bytes, path: Path) -> None:
+    """An ascii PLY mesh holds a line for every element its header declares, and every
+    face line lists as many corners as it says (trimesh reads short files silently)."""
+    from objcat.io.ply import parse_ply_header
+
+    try:
+        header = parse_ply_header(raw, path)
+    except InputError as exc:
+        raise InputError(path, f"not a readable PLY mesh ({exc.problem})") from None
+    if header.format != "ascii":
+        return
+    lines = [line.split() for line in raw[header.data_offset:].split(b"\n")]
+    lines = [words for words in lines if words]
+    declared = sum(e.count for e in header.elements)
+    if len(lines) < declared:
+        raise InputError(path, f"PLY ascii data has {len(lines)} lines, the header declares "
+                         f"{declared} elements (truncated?)")
+    start = 0
+    for element in header.elements:
+        rows = lines[start:start + element.count]
+        start += element.count
+        lists = [p for p in element.properties if p.count_dtype is not None]
+        if element.name != "face" or len(element.properties) != 1 or len(lists) != 1:
+            continue
+        for number, words in enumerate(rows):
+            if not words[0].isdigit() or len(words) != 1 + int(words[0]):
+                raise InputError(path, f"PLY face {number} declares {words[0].decode()!r} "
+                                 f"corners and lists {len(words) - 1}")
 
 
 def _ply_bytes(mesh: Mesh, encoding: str) -> bytes:

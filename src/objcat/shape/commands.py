@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +62,7 @@ def run_build(args: argparse.Namespace) -> int:
     from objcat.parallel import executor_from_args
     from objcat.sensors.presets import get_sensor
     from objcat.shape.classes import load_class_table
-    from objcat.shape.database import BuildConfig, ModelDatabase, build
+    from objcat.shape.database import BuildConfig, ModelDatabase, UnreadableModel, build
     from objcat.shape.sources import folder_models, procedural_models
 
     check_positive("--per-class", args.per_class)
@@ -74,17 +75,23 @@ def run_build(args: argparse.Namespace) -> int:
     else:
         entries = folder_models(args.models, args.classes, up=args.up)
     config = BuildConfig(descriptor=args.descriptor, sensor=args.sensor, seed=args.seed)
-    added = 0
+    added, unreadable = 0, []
     with executor_from_args(args) as executor:
-        for _ in build(args.out, entries, table, config, executor):
-            added += 1
+        for model in build(args.out, entries, table, config, executor):
+            if isinstance(model, UnreadableModel):
+                print(f"objcat models: warning: skipped {model.problem}", file=sys.stderr)
+                unreadable.append(model.problem)
+            else:
+                added += 1
     with ModelDatabase.open(args.out) as db:
         summary = {"db": str(args.out), "added_models": added,
-                   "skipped_models": len(entries) - added, "classes": db.summary()}
+                   "skipped_models": len(entries) - added - len(unreadable),
+                   "unreadable_models": unreadable, "classes": db.summary()}
     if args.json:
         print_json(summary)
     else:
-        print(f"{args.out}: added {added} models, {len(entries) - added} already there")
+        print(f"{args.out}: added {added} models, {summary['skipped_models']} already there"
+              + (f", {len(unreadable)} unreadable (skipped)" if unreadable else ""))
         _print_summary(summary["classes"])
     return 0
 

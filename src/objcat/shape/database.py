@@ -106,14 +106,27 @@ class StoredView:
     descriptor: np.ndarray
 
 
-def model_views(entry: ModelEntry, table: ClassTable, config: BuildConfig) -> ModelViews:
+@dataclass(frozen=True)
+class UnreadableModel:
+    """A model file that could not be read: skipped by :func:`build`, with the reason
+    (a plain value, so that it travels back from a worker process)."""
+
+    name: str
+    problem: str
+
+
+def model_views(entry: ModelEntry, table: ClassTable, config: BuildConfig
+                ) -> ModelViews | UnreadableModel:
     """Prepare one model, render its views and describe each (runs in a worker).
 
     Noise and ESF sampling are seeded by (build seed, model name, view), so a model's
     views do not depend on which other models are in the build or where it ran."""
     from objcat.sensors.presets import get_sensor
 
-    mesh = prepare(entry, table)
+    try:
+        mesh = prepare(entry, table)
+    except InputError as exc:  # one damaged file in a folder of models
+        return UnreadableModel(entry.name, str(exc))
     key = zlib.crc32(entry.name.encode())
     view_seed = int(np.random.SeedSequence([config.seed, key]).generate_state(1)[0])
     rendered = render_views(mesh, get_sensor(config.sensor), config.views, seed=view_seed)
@@ -284,8 +297,11 @@ def _connect(path: Path) -> sqlite3.Connection:
 
 
 def build(path: str | Path, entries: Sequence[ModelEntry], table: ClassTable,
-          config: BuildConfig = BuildConfig(), executor=None) -> Iterator[ModelViews]:
-    """Add the models not yet in the database at ``path``; yields each as it is stored.
+          config: BuildConfig = BuildConfig(), executor=None
+          ) -> Iterator[ModelViews | UnreadableModel]:
+    """Add the models not yet in the database at ``path``; yields each as it is stored,
+    and each model whose file cannot be read as an :class:`UnreadableModel` (not stored:
+    the build goes on without it, and a later build tries it again).
 
     ``executor`` (an entered :class:`objcat.parallel.Executor`) spreads the rendering
     over processes; results arrive in input order, so the file's rows come out the same
@@ -301,5 +317,6 @@ def build(path: str | Path, entries: Sequence[ModelEntry], table: ClassTable,
         todo = [e for e in entries if e.name not in db.model_names()]
         runner = executor if executor is not None else Executor()
         for model in runner.imap(model_views, todo, table, config, desc="models"):
-            db.add_model(model)
+            if not isinstance(model, UnreadableModel):
+                db.add_model(model)
             yield model
