@@ -15,13 +15,14 @@ from pathlib import Path
 from typing import Literal
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.gzip import GZipMiddleware
-from fastapi.middleware.trustedhost import TrustedHostMiddleware
 from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, Field
 
 from objcat.errors import InputError
+from objcat.label.guard import RequestGuard
 from objcat.label.paths import RefusedPath, list_scenes, relative_to_root, resolve_scene
 from objcat.label.scenes import SceneCache, Segmenter
 from objcat.label.store import (
@@ -146,7 +147,7 @@ def create_app(scenes_dir: str | Path, dataset: str | Path, *,
                   lifespan=lifespan)
     app.state.label = label
     app.add_middleware(GZipMiddleware, minimum_size=1000)
-    app.add_middleware(TrustedHostMiddleware,
+    app.add_middleware(RequestGuard,
                        allowed_hosts=allowed_hosts or ["127.0.0.1", "localhost", "::1"])
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
 
@@ -155,6 +156,14 @@ def create_app(scenes_dir: str | Path, dataset: str | Path, *,
             return JSONResponse({"error": str(exc)}, status_code=status)
         return handler
 
+    async def invalid_request(_: Request, exc: RequestValidationError) -> JSONResponse:
+        """422 naming the fields at fault; FastAPI's own reply echoes the input, and an
+        input of NaN then fails to encode as JSON (a 500)."""
+        where = "; ".join(f"{'.'.join(map(str, e.get('loc', ())))}: {e.get('msg')}"
+                          for e in exc.errors())
+        return JSONResponse({"error": f"invalid request ({where})"}, status_code=422)
+
+    app.add_exception_handler(RequestValidationError, invalid_request)
     app.add_exception_handler(RefusedPath, error(403))
     app.add_exception_handler(Conflict, error(409))
     app.add_exception_handler(InputError, error(400))

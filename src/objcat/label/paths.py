@@ -7,6 +7,7 @@ link pointing out of the folder is refused like ``../../etc/passwd``.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path, PurePosixPath
 
@@ -32,12 +33,15 @@ def resolve_scene(root: Path, relative: str) -> Path:
     pure = PurePosixPath(relative)
     if pure.is_absolute() or ".." in pure.parts:
         raise RefusedPath(relative, "only scenes inside the scenes folder can be opened")
-    base = root.resolve()
-    target = (base / pure).resolve()
-    if not target.is_relative_to(base):
-        raise RefusedPath(relative, "only scenes inside the scenes folder can be opened")
-    if target.suffix.lower() not in SCENE_SUFFIXES or not target.is_file():
-        raise RefusedPath(relative, "no such scene")
+    try:
+        base = root.resolve()
+        target = (base / pure).resolve()
+        if not target.is_relative_to(base):
+            raise RefusedPath(relative, "only scenes inside the scenes folder can be opened")
+        if target.suffix.lower() not in SCENE_SUFFIXES or not target.is_file():
+            raise RefusedPath(relative, "no such scene")
+    except (OSError, RuntimeError):  # a symlink loop, a name too long for the system
+        raise RefusedPath(relative[:200], "no such scene") from None
     return target
 
 
@@ -45,7 +49,7 @@ def list_scenes(root: Path) -> list[str]:
     """Relative posix paths of the scene files below ``root`` that resolve inside it."""
     base = root.resolve()
     found = []
-    for path in base.rglob("*"):
+    for path in _walk(base):
         if path.suffix.lower() not in SCENE_SUFFIXES or path.name.startswith("."):
             continue
         relative = path.relative_to(base).as_posix()
@@ -55,6 +59,23 @@ def list_scenes(root: Path) -> list[str]:
             continue
         found.append(relative)
     return sorted(found, key=natural_key)
+
+
+def _walk(base: Path):
+    """Every file below ``base``, following symlinked folders once each (a symlink loop,
+    or a folder we may not read, is passed over rather than ending the listing)."""
+    seen = set()
+    for folder, dirs, files in os.walk(base, followlinks=True, onerror=lambda _: None):
+        try:
+            info = os.stat(folder)
+        except OSError:
+            dirs[:] = []
+            continue
+        if (info.st_dev, info.st_ino) in seen:
+            dirs[:] = []
+            continue
+        seen.add((info.st_dev, info.st_ino))
+        yield from (Path(folder) / name for name in files)
 
 
 def relative_to_root(root: Path, file: Path) -> str | None:
