@@ -590,9 +590,7 @@ def _is_neg(lit) -> bool:
 
 
 def _has_var(term) -> bool:
-    if isinstance(term, Var):
-        return True
-    return isinstance(term, Struct) and any(_has_var(a) for a in term.args)
+    return not is_ground(term)  # iterative: an example's plane list may be long
 
 
 def _sublists(n: int):

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase, Table
 from objcat.ilp.probes import (
     ALL_ROWS,
@@ -841,7 +842,17 @@ class InduceEvent:
 
 @_gc_paused()
 def induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None = None) -> Theory:
-    """ALEPH's cover loop on ``problem``; returns the theory (rules in the order found)."""
+    """ALEPH's cover loop on ``problem``; returns the theory (rules in the order found).
+    The engine's errors (a background clause it cannot answer) name the problem's file."""
+    try:
+        return _induce(problem, on_event)
+    except InputError as exc:
+        if exc.source is not None:
+            raise
+        raise InputError(problem.source, exc.problem) from None
+
+
+def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) -> Theory:
     kb, settings = problem.background, problem.settings
     head_mode, body_modes = problem.head_mode, problem.body_modes()
     pos = kb.intern_examples(problem.positives)

@@ -15,9 +15,18 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from objcat.errors import InputError
-from objcat.ilp.engine import KnowledgeBase
+from objcat.ilp.engine import BUILTINS, KnowledgeBase
 from objcat.ilp.prolog import ReadClause, parse_term, parse_text, read_file
-from objcat.ilp.terms import Struct, Var, conjuncts, format_term, indicator, is_ground, make_list
+from objcat.ilp.terms import (
+    PString,
+    Struct,
+    Var,
+    conjuncts,
+    format_term,
+    indicator,
+    is_ground,
+    make_list,
+)
 
 EVALFNS = ("coverage", "compression", "accuracy", "laplace")
 SEARCHES = ("bf", "heuristic")
@@ -92,6 +101,9 @@ class Settings:
         return replace(self, **clean)
 
 
+MAX_INT_SETTING = 2**31 - 1
+
+
 def _coerce(name: str, value, source: str):
     if name in ("evalfn", "search"):
         allowed = EVALFNS if name == "evalfn" else SEARCHES
@@ -107,8 +119,10 @@ def _coerce(name: str, value, source: str):
         value = int(value)
     lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
               "verbosity": 0}[name]
-    if not isinstance(value, int) or isinstance(value, bool) or value < lowest:
-        raise InputError(source, f"set({name}) must be an integer >= {lowest}, got {value!r}")
+    if not isinstance(value, int) or isinstance(value, bool) or not \
+            lowest <= value <= MAX_INT_SETTING:  # the search counts in 32-bit integers
+        raise InputError(source, f"set({name}) must be an integer from {lowest} to "
+                         f"{MAX_INT_SETTING}, got {value!r}")
     return value
 
 
@@ -272,17 +286,39 @@ class Problem:
                    source)
 
 
+LOADING_DIRECTIVES = {("consult", 1), ("include", 1), ("ensure_loaded", 1),
+                      ("load_files", 1), ("load_files", 2), ("[|]", 2)}
+"""Directives that load another file: refused (the learner reads one ``.b`` file), so
+that a file SWI-Prolog would load, or report missing, is not silently left out."""
+EXAMPLE_FILE_SETTINGS = {"train_pos", "train_neg", "test_pos", "test_neg"}
+
+
 def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: str):
-    """Load a ``.b`` file's clauses into ``kb``; return (modes, determinations, settings)."""
+    """Load a ``.b`` file's clauses into ``kb``; return (modes, determinations, settings).
+
+    What this engine cannot mean as SWI-Prolog does is refused with file:line:col and
+    the reason: loading other files, a cut, a clause body that is not a goal, and a rule
+    that calls a predicate nothing defines (SWI raises an existence error when it runs).
+    """
     modes, dets, values = [], [], {}
+    rules: list[tuple[str, object, list]] = []
     for clause in clauses:
         where = f"{source}:{clause.line}:{clause.col}"
         directive = _directive(clause)
         if directive is None:
             add_clause_term(kb, clause.term, where)
+            term = clause.term
+            if isinstance(term, Struct) and term.functor == ":-" and len(term.args) == 2:
+                rules.append((where, term.args[0], conjuncts(term.args[1])))
             continue
         name = indicator(directive)[0] if isinstance(directive, Struct | str) else None
         args = directive.args if isinstance(directive, Struct) else ()
+        if isinstance(directive, Struct) and directive.indicator in LOADING_DIRECTIVES:
+            raise InputError(where, f":- {format_term(directive)}: loading other files is "
+                             "not supported; put their clauses in this file")
+        if name == "set" and len(args) == 2 and args[0] in EXAMPLE_FILE_SETTINGS:
+            raise InputError(where, f"set({args[0]}, ...) is not supported: the examples "
+                             "are read from STEM.f and STEM.n")
         if name in ("modeh", "modeb") and len(args) == 2:
             modes.append(Mode.parse(name == "modeh", args[0], args[1], where))
         elif name == "determination" and len(args) == 2:
@@ -296,7 +332,24 @@ def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: st
                 if key not in {fl.name for fl in fields(Settings)}:
                     raise InputError(where, f"unknown setting {format_term(key)}")
                 values[key] = _coerce(key, value, where)
+    check_defined(kb, rules, {m.key for m in modes if m.head})
     return modes, dets, values
+
+
+def check_defined(kb: KnowledgeBase, rules, targets: set) -> None:
+    """Every goal of every rule names a predicate the knowledge base defines (or the
+    learning target): SWI-Prolog would raise an existence error where our engine would
+    quietly fail."""
+    for where, head, body in rules:
+        if indicator(head) in BUILTINS:
+            continue  # replaced by the engine's own definition
+        for goal in body:
+            goal = goal.args[0] if isinstance(goal, Struct) and goal.functor == "\\+" \
+                and len(goal.args) == 1 else goal
+            key = indicator(goal)
+            if not kb.defined(key) and key not in targets:
+                raise InputError(where, f"{format_term(head)} calls {key[0]}/{key[1]}, which "
+                                 "no clause defines (SWI-Prolog: existence error)")
 
 
 def _python_term(value):
@@ -338,6 +391,9 @@ def add_clause_term(kb: KnowledgeBase, term, where: str = "background") -> None:
         head, body = term.args
         if not isinstance(head, Struct | str):
             raise InputError(where, f"clause head {format_term(head)} is not an atom")
+        if indicator(head) not in BUILTINS:
+            for goal in conjuncts(body):
+                _check_goal(goal, where)
         try:
             kb.add_clause(head, conjuncts(body))
         except InputError as exc:
@@ -348,6 +404,23 @@ def add_clause_term(kb: KnowledgeBase, term, where: str = "background") -> None:
         kb.add_clause(term)
     else:
         raise InputError(where, f"{format_term(term)} is not a clause")
+
+
+CONTROL = {("!", 0): "the cut (!)", (";", 2): "disjunction (;)",
+           ("->", 2): "if-then-else (->)", ("*->", 2): "soft-cut (*->)"}
+
+
+def _check_goal(goal, where: str) -> None:
+    """A body goal the engine can answer as SWI-Prolog would, or an InputError."""
+    if isinstance(goal, Var):
+        raise InputError(where, f"a variable goal ({goal}) is not supported")
+    if not isinstance(goal, Struct | str) or isinstance(goal, PString):
+        raise InputError(where, f"body goal {format_term(goal)} is not callable "
+                         "(SWI-Prolog: type_error(callable))")
+    control = CONTROL.get(indicator(goal))
+    if control is not None:
+        raise InputError(where, f"{control} in a background clause is not supported by "
+                         "this engine (it would not mean what it means in SWI-Prolog)")
 
 
 def concept_modes(concepts: Sequence[str], kind: str) -> list[str]:

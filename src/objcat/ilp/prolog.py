@@ -17,15 +17,22 @@ from objcat.ilp.terms import NIL, PString, Struct, Var, list_items, make_list
 from objcat.io.files import read_text
 
 _SYMBOL_CHARS = "+-*/\\^<>=~:.?@#&$"
+MAX_DIGITS = 4000
+"""Longest number read (Python refuses to convert 4300 digits and more, and the work of
+converting grows with the square of the length)."""
+MAX_NESTING = 300
+"""Nested parentheses, arguments and prefix operators are read recursively: about this
+many levels fit in Python's stack (lists and operator chains of any length are read in
+loops)."""
 _TOKEN = re.compile(r"""
     (?P<ws>\s+|%[^\n]*|/\*.*?\*/)
   | (?P<num>0'(?:\\.|''|[^\\])|0x[0-9a-fA-F]+|0o[0-7]+|0b[01]+
        |\d[\d_]*(?:\.\d+)?(?:[eE][+-]?\d+)?)
   | (?P<var>[A-Z_][A-Za-z0-9_]*)
   | (?P<name>[a-z][A-Za-z0-9_]*)
-  | (?P<qatom>'(?:[^'\\\n]|''|\\(?:\n|.))*')
-  | (?P<str>"(?:[^"\\\n]|""|\\(?:\n|.))*")
-  | (?P<bq>`(?:[^`\\\n]|``|\\.)*`)
+  | (?P<qatom>'(?:[^'\\\n]|''|\\(?:x[0-9a-fA-F]+\\|[0-7]+\\|\n|.))*')
+  | (?P<str>"(?:[^"\\\n]|""|\\(?:x[0-9a-fA-F]+\\|[0-7]+\\|\n|.))*")
+  | (?P<bq>`(?:[^`\\\n]|``|\\(?:x[0-9a-fA-F]+\\|[0-7]+\\|.))*`)
   | (?P<punct>[()\[\]{},|])
   | (?P<sym>[+\-*/\\^<>=~:.?@#&$]+)
   | (?P<solo>[!;])
@@ -55,6 +62,8 @@ def _fast_args(text: str) -> tuple | None:
             args.append(make_list(stack))
             stack = None
             continue
+        if len(real or integer or "") > MAX_DIGITS or (real and "e" in real.lower()):
+            return None  # the full reader says what is wrong (or right) with it
         if name is not None or quoted is not None or real is not None or integer is not None:
             value = name if name is not None else quoted if quoted is not None else \
                 float(real) if real is not None else int(integer)
@@ -97,7 +106,7 @@ def default_ops() -> dict[str, dict[str, tuple[int, str]]]:
     prefix = {":-": (1200, "fx"), "?-": (1200, "fx"), "\\+": (900, "fy"), "-": (200, "fy"),
               "+": (200, "fy"), "\\": (200, "fy"), "#": (200, "fy"),
               "dynamic": (1150, "fx"), "discontiguous": (1150, "fx"), "table": (1150, "fx")}
-    return {"infix": infix, "prefix": prefix}
+    return {"infix": infix, "prefix": prefix, "postfix": {}}
 
 
 class _Reader:
@@ -106,6 +115,7 @@ class _Reader:
         self.ops = default_ops()
         self.tokens: list[Token] = []
         self.i = 0
+        self.contexts: list[str | None] = [None]  # what the term being read is part of
         self._line_starts = [0] + [m.end() for m in re.finditer("\n", text)]
 
     # -- positions and errors
@@ -173,10 +183,18 @@ class _Reader:
                 return ord(self._unquote("'" + body + "'", pos))
             return ord(body[0])
         text = text.replace("_", "")
+        if len(text) > MAX_DIGITS:
+            raise self.error(pos, f"a number of {len(text)} digits (at most {MAX_DIGITS} "
+                             "are supported)")
         for prefix, base in (("0x", 16), ("0o", 8), ("0b", 2)):
             if text.startswith(prefix):
                 return int(text[2:], base)
-        return float(text) if ("." in text or "e" in text or "E" in text) else int(text)
+        if "." in text or "e" in text or "E" in text:
+            value = float(text)
+            if value in (float("inf"), float("-inf")):
+                raise self.error(pos, f"float {text} is out of range")
+            return value
+        return int(text)
 
     def _unquote(self, text: str, pos: int) -> str:
         quote, body, out, k = text[0], text[1:-1], [], 0
@@ -195,12 +213,14 @@ class _Reader:
                 k += 2
             elif nxt == "x":
                 m = re.match(r"x([0-9a-fA-F]+)\\?", body[k + 1:])
-                if not m:
+                if not m or int(m.group(1), 16) > 0x10FFFF:
                     raise self.error(pos + k + 1, "bad \\x escape")
                 out.append(chr(int(m.group(1), 16)))
                 k += 1 + m.end()
-            elif nxt.isdigit():
+            elif nxt in "01234567":
                 m = re.match(r"([0-7]+)\\?", body[k + 1:])
+                if int(m.group(1), 8) > 0x10FFFF:
+                    raise self.error(pos + k + 1, "octal escape beyond Unicode")
                 out.append(chr(int(m.group(1), 8)))
                 k += 1 + m.end()
             elif nxt in _ESC:
@@ -258,7 +278,11 @@ class _Reader:
                     if len(self.tokens) > 1 else self.error(pos, "unexpected end of file")
             self.varmap: dict[str, Var] = {}
             self.anon = 0
-            term = self.parse(1200)
+            try:
+                term = self.parse(1200)
+            except RecursionError:
+                raise InputError(f"{self.source}:{where[0]}:{where[1]}",
+                                 f"syntax error: {self.depth_note}") from None
             tok = self.next()
             if tok.kind != "end":
                 raise self.error(tok.pos, f"operator expected, found {self._show(tok)}")
@@ -271,7 +295,8 @@ class _Reader:
         if isinstance(goal, Struct) and goal.functor == "op" and len(goal.args) == 3:
             priority, kind, names = goal.args
             items = list_items(names) if isinstance(names, Struct) else [names]
-            table = "prefix" if kind in ("fx", "fy") else "infix"
+            table = {"fx": "prefix", "fy": "prefix", "xf": "postfix",
+                     "yf": "postfix"}.get(str(kind), "infix")
             for name in items or ():
                 if isinstance(name, str) and isinstance(priority, int):
                     if priority == 0:
@@ -292,30 +317,83 @@ class _Reader:
         left, left_prec = self.primary(max_prec)
         return self.infix_loop(left, left_prec, max_prec)
 
-    def infix_loop(self, left, left_prec: int, max_prec: int):
+    @property
+    def depth_note(self) -> str:
+        return f"terms nested deeper than about {MAX_NESTING} levels are not supported"
+
+    def argument(self, context: str | None):
+        """An argument (``args``), a list element (``list``) or a bracketed term (None).
+        Like SWI-Prolog, an argument may be an operator term of any priority (``f(a :- b)``,
+        ``f(a ; b)``); only the comma (and in a list the bar) ends it."""
+        self.contexts.append(context)
+        try:
+            return self.parse(1200)
+        finally:
+            self.contexts.pop()
+
+    def _infix_op(self, tok: Token) -> tuple[str, int, str] | None:
+        """(name, priority, type) when ``tok`` is an infix operator here."""
+        name = tok.value
+        if not (tok.kind == "name" or (tok.kind == "punct" and name in (",", "|"))):
+            return None
+        if tok.kind == "punct" and self.contexts[-1] is not None and (
+                name == "," or self.contexts[-1] == "list"):
+            return None
+        op = self.ops["infix"].get(name)
+        if op is None:
+            return None
+        if name == "|":  # SWI-Prolog 7 reads a bar at 1100 as '|'(A, B), not ;/2
+            return "|", 1100, "xfy"
+        return name, op[0], op[1]
+
+    def infix_loop(self, left, left_prec: int, max_prec: int, stop_xfy: int | None = None):
+        """Fold the infix and postfix operators that follow ``left``. A chain of xfy
+        operators (``a, b, c, ...``: a clause body) is read in a loop, not by recursion,
+        so its length is not bounded by Python's stack; ``stop_xfy`` hands an xfy
+        operator of that priority back to the chain being read."""
+        return self._infix_loop(left, left_prec, max_prec, stop_xfy)[0]
+
+    def _infix_loop(self, left, left_prec: int, max_prec: int, stop_xfy: int | None):
         while True:
             tok = self.peek()
-            name = tok.value
-            if tok.kind == "punct" and name in (",", "|"):
-                pass
-            elif tok.kind != "name":
-                break
-            op = self.ops["infix"].get(name)
+            post = self.ops["postfix"].get(tok.value) if tok.kind == "name" else None
+            if post is not None and post[0] <= max_prec and left_prec <= (
+                    post[0] - 1 if post[1] == "xf" else post[0]):
+                self.next()
+                left, left_prec = Struct(tok.value, (left,)), post[0]
+                continue
+            op = self._infix_op(tok)
             if op is None:
                 break
-            prec, kind = op
-            if name == "|":
-                prec, kind, name = 1100, "xfy", ";"
+            name, prec, kind = op
             if prec > max_prec:
                 break
             la = prec - 1 if kind[0] == "x" else prec
             if left_prec > la:
                 break
-            ra = prec - 1 if kind[2] == "x" else prec
+            if kind == "xfy" and prec == stop_xfy:
+                break
             self.next()
-            right = self.parse(ra)
-            left, left_prec = Struct(name, (left, right)), prec
-        return left
+            if kind != "xfy":
+                ra = prec - 1 if kind[2] == "x" else prec
+                right = self.parse(ra)
+                left, left_prec = Struct(name, (left, right)), prec
+                continue
+            operands, names = [left], [name]
+            while True:
+                operand, oprec = self.primary(prec)
+                operand, oprec = self._infix_loop(operand, oprec, prec, prec)
+                operands.append(operand)
+                nxt = self._infix_op(self.peek())
+                if nxt is None or nxt[1] != prec or nxt[2] != "xfy" or oprec > prec - 1:
+                    break
+                names.append(nxt[0])
+                self.next()
+            right = operands.pop()
+            while names:
+                right = Struct(names.pop(), (operands.pop(), right))
+            left, left_prec = right, prec
+        return left, left_prec
 
     def primary(self, max_prec: int):
         tok = self.next()
@@ -331,28 +409,28 @@ class _Reader:
             return self.varmap.setdefault(value, Var(value)), 0
         if kind == "punct":
             if value == "(":
-                term = self.parse(1200)
+                term = self.argument(None)
                 self.expect(")")
                 return term, 0
             if value == "[":
                 if self.peek().kind == "punct" and self.peek().value == "]":
                     self.next()
                     return self._maybe_call(NIL, tok)
-                items = [self.parse(999)]
+                items = [self.argument("list")]
                 while self.peek().kind == "punct" and self.peek().value == ",":
                     self.next()
-                    items.append(self.parse(999))
+                    items.append(self.argument("list"))
                 tail = NIL
                 if self.peek().kind == "punct" and self.peek().value == "|":
                     self.next()
-                    tail = self.parse(999)
+                    tail = self.argument("list")
                 self.expect("]")
                 return make_list(items, tail), 0
             if value == "{":
                 if self.peek().kind == "punct" and self.peek().value == "}":
                     self.next()
                     return self._maybe_call("{}", tok)
-                term = self.parse(1200)
+                term = self.argument(None)
                 self.expect("}")
                 return Struct("{}", (term,)), 0
             raise self.error(tok.pos, f"unexpected {value!r}")
@@ -386,10 +464,10 @@ class _Reader:
         if not (nxt.kind == "punct" and nxt.value == "(" and not nxt.layout_before):
             return name, 0
         self.next()
-        args = [self.parse(999)]
+        args = [self.argument("args")]
         while self.peek().kind == "punct" and self.peek().value == ",":
             self.next()
-            args.append(self.parse(999))
+            args.append(self.argument("args"))
         self.expect(")")
         return Struct(name, tuple(args)), 0
 

@@ -68,29 +68,41 @@ def indicator(term) -> tuple[str, int]:
 
 
 def term_vars(term, out: dict | None = None) -> dict:
-    """Variables of ``term`` in order of first occurrence (dict used as ordered set)."""
+    """Variables of ``term`` in order of first occurrence (dict used as ordered set).
+    Iterative (an explicit stack), like the other walks here: a list of a thousand planes
+    is a term a thousand levels deep."""
     out = {} if out is None else out
-    if isinstance(term, Var):
-        out.setdefault(term, None)
-    elif isinstance(term, Struct):
-        for arg in term.args:
-            term_vars(arg, out)
+    stack = [term]
+    while stack:
+        term = stack.pop()
+        if isinstance(term, Var):
+            out.setdefault(term, None)
+        elif isinstance(term, Struct):
+            stack.extend(reversed(term.args))
     return out
 
 
 def is_ground(term) -> bool:
-    if isinstance(term, Var):
-        return False
-    if isinstance(term, Struct):
-        return all(is_ground(a) for a in term.args)
+    stack = [term]
+    while stack:
+        term = stack.pop()
+        if isinstance(term, Var):
+            return False
+        if isinstance(term, Struct):
+            stack.extend(term.args)
     return True
 
 
 def conjuncts(body) -> list:
     """Flatten ``(A, B, C)`` into ``[A, B, C]``; ``true`` is the empty conjunction."""
-    if isinstance(body, Struct) and body.functor == "," and len(body.args) == 2:
-        return conjuncts(body.args[0]) + conjuncts(body.args[1])
-    return [] if body == "true" else [body]
+    out, stack = [], [body]
+    while stack:
+        body = stack.pop()
+        if isinstance(body, Struct) and body.functor == "," and len(body.args) == 2:
+            stack += [body.args[1], body.args[0]]
+        elif body != "true":
+            out.append(body)
+    return out
 
 
 # ---------------------------------------------------------------- writing
@@ -160,7 +172,13 @@ def format_term(term, max_priority: int = 1200) -> str:
         left = priority - (kind[0] == "x")
         right = priority - (kind[2] == "x")
         sep = ", " if name == "," else f" {name} "
-        text = format_term(args[0], left) + sep + format_term(args[1], right)
+        parts = [format_term(args[0], left)]
+        tail = args[1]
+        while kind == "xfy" and isinstance(tail, Struct) and tail.functor == name \
+                and len(tail.args) == 2:  # a long body a, b, c, ... without recursion
+            parts.append(format_term(tail.args[0], left))
+            tail = tail.args[1]
+        text = sep.join(parts + [format_term(tail, right)])
         return f"({text})" if priority > max_priority else text
     if len(args) == 1 and name in PREFIX and name not in ("-", "+") or \
             (len(args) == 1 and name in ("-", "+") and not isinstance(args[0], int | float)):
@@ -197,8 +215,21 @@ def rename_vars(term):
 
 
 def substitute(term, mapping: dict):
-    if isinstance(term, Var):
-        return mapping.get(term, term)
-    if isinstance(term, Struct):
-        return Struct(term.functor, tuple(substitute(a, mapping) for a in term.args))
-    return term
+    """``term`` with its variables replaced by ``mapping`` (iteratively: terms may be deep)."""
+    done: list = []  # finished subterms, in order
+    stack: list = [(term, False)]
+    while stack:
+        node, expanded = stack.pop()
+        if isinstance(node, Var):
+            done.append(mapping.get(node, node))
+        elif not isinstance(node, Struct):
+            done.append(node)
+        elif expanded:
+            n = len(node.args)
+            args = tuple(done[len(done) - n:]) if n else ()
+            del done[len(done) - n:]
+            done.append(Struct(node.functor, args))
+        else:
+            stack.append((node, True))
+            stack.extend((a, False) for a in reversed(node.args))
+    return done[0]
