@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from objcat.camera import Intrinsics
 from objcat.cli import main
 from objcat.errors import InputError
 from objcat.ilp.prolog import read_file
@@ -23,7 +24,6 @@ from objcat.ilp.theory import read_theory
 from objcat.io.clouds import read_cloud
 from objcat.io.files import read_json
 from objcat.io.meshes import read_mesh
-from objcat.sensors.intrinsics import Intrinsics
 
 READERS = {
     "cloud.pcd": read_cloud, "cloud.ply": read_cloud, "cloud.npz": read_cloud,

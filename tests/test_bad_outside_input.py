@@ -47,9 +47,9 @@ def inputs(tmp_path):
 # command -> (argv before --out, does --out name a file, the work functions to replace)
 COMMANDS = {
     "learn": (lambda i: ["learn", str(i["stem"])], True,
-              [("objcat.ilp.commands", "induce")]),
+              [("objcat.ilp.learner", "induce")]),
     "segment": (lambda i: ["segment", str(i["cloud"])], False,
-                [("objcat.segment.commands", "segment_planes")]),
+                [("objcat.segment.region_growing", "segment_planes")]),
     "view": (lambda i: ["view", str(i["cloud"])], True,
              [("objcat.io.commands", "picture_of")]),
     "dataset build": (lambda i: ["dataset", "build", str(i["scenes"])], False,
@@ -89,7 +89,7 @@ def test_bad_output_locations_are_refused_before_the_work(command, inputs, tmp_p
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write in a read-only folder")
 def test_a_read_only_folder_is_refused_before_learning(inputs, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr("objcat.ilp.commands.induce", work_started)
+    monkeypatch.setattr("objcat.ilp.learner.induce", work_started)
     folder = tmp_path / "ro"
     folder.mkdir()
     folder.chmod(0o500)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from objcat.camera import Intrinsics
 from objcat.cli import main
 from objcat.cloud import Cloud
 from objcat.io.pcd import encode_pcd, write_pcd
-from objcat.sensors.intrinsics import Intrinsics
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -107,6 +107,8 @@ def test_demo_writes_a_picture(capsys, tmp_path):
     assert code == 0
     assert Image.open(tmp_path / "scene.png").size == (2 * 640 + 8, 480 + 16)
     assert "learned staircase rules, no noise:" in out
+    assert "recognise the objects of a fresh scan" in out
+    assert Image.open(tmp_path / "detect" / "fresh_scan_detections.png").size == (640, 480)
 
 
 # ---------------------------------------------------------------------- bad input

@@ -19,7 +19,7 @@ from relational_helpers import box_faces
 from objcat.cli import main
 from objcat.io import atomic
 from objcat.relational import dataset as dataset_module
-from objcat.relational.dataset import SceneResult, load_dataset
+from objcat.relational.dataset import SceneExamples, load_dataset
 from objcat.relational.describe import describe
 from objcat.relational.examples import Example
 
@@ -34,7 +34,7 @@ def fake_scene(faces: int):
         planes = box_faces(scene=number)[:faces]
         example = Example("box", key, tuple(p.index for p in planes), "ground_truth")
         other = Example("wall", key, (planes[0].index,), "ground_truth")
-        return SceneResult(key, describe(planes).to_json(), (example, other), len(planes),
+        return SceneExamples(key, describe(planes).to_json(), (example, other), len(planes),
                            len(planes), 1.0, 1.0)
     return process
 

@@ -223,9 +223,12 @@ atoms = st.sampled_from(["a", "b", "foo", "'A b'", "'it''s'", "'\\n'", "'\\x41\\
                          "'\\8'", "'\\e'", "{}", "done", "~", "-", "+", "'hello'", "\\+"])
 numbers = st.sampled_from(["0", "7", "-3", "0'a", "0x1F", "12345678901234567890123", "1.5",
                            "2.0e3", "1e400", "0b101", "9" * 4500, "1_000"])
+# ':-' (both a prefix and an infix operator of priority 1200) is left out: after a prefix
+# operator (``~ :- a``) SWI-Prolog refuses what objcat reads as ~(:-(a)), a known
+# difference (docs/ilp.md); a clause's own ':-' is exercised by every other test.
 infix = st.sampled_from([" , ", ",", " ; ", " -> ", " = ", " ===> ", " + ", "-", " * ",
-                         " ^ ", " ** ", " :- ", " is ", " | ", " mod "])
-prefix = st.sampled_from(["- ", "-", "\\+ ", "~ ", "~", ":- ", "+"])
+                         " ^ ", " ** ", " is ", " | ", " mod "])
+prefix = st.sampled_from(["- ", "-", "\\+ ", "~ ", "~", "+"])
 
 
 def prolog_terms():

@@ -16,6 +16,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from objcat.camera import Intrinsics
 from objcat.cli import main
 from objcat.cloud import Cloud
 from objcat.errors import InputError
@@ -42,7 +43,6 @@ from objcat.segment.support import (
     ransac_plane,
     support_plane,
 )
-from objcat.sensors.intrinsics import Intrinsics
 
 KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
 
@@ -317,8 +317,8 @@ def test_evaluation_counts():
                               det([1, 2], "box", 0.8)], [], {})
     from objcat.scene.evaluate import GroundTruth
 
-    truth = GroundTruth(ids, {2: "cylindric", 3: "box"}, "cylindric",
-                        {"mug": "cylindric", "box": "box"})
+    truth = GroundTruth(ids, {2: "cylindric", 3: "box"}, category="cylindric",
+                        class_map={"mug": "cylindric", "box": "box"})
     frame = evaluate_frame(result, truth, "f")
     assert [(o[0], o[4]) for o in frame.objects] == [(2, 0), (3, -1)]  # 3/4 IoU, 1/3 IoU
     row = extraction_table([frame])[0]

@@ -18,7 +18,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from objcat import __version__
+from objcat import __version__, runtime
 from objcat.errors import ObjcatError
 
 COMMAND_MODULES = [
@@ -27,10 +27,12 @@ COMMAND_MODULES = [
     "objcat.shape.commands",
     "objcat.demo",
     "objcat.scenes.commands",
+    "objcat.sensors.commands",
     "objcat.relational.commands",
     "objcat.ilp.commands",
     "objcat.label.commands",
     "objcat.scene.commands",
+    "objcat.scene.detect_commands",
     "objcat.experiments.commands",
 ]
 
@@ -49,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    runtime.configure()
     parser = build_parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):

@@ -8,7 +8,11 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Mapping
 from os import PathLike
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 class ObjcatError(Exception):
@@ -44,3 +48,14 @@ def seed_argument(text: str) -> int:
     if value < 0 or value >= 2**63:
         raise argparse.ArgumentTypeError(f"must be an integer from 0 to 2**63 - 1, got {text}")
     return value
+
+
+def lookup(table: Mapping[str, T], name: str, source: str, kind: str) -> T:
+    """``table[name]``, or an InputError from ``source`` listing the known names: the one
+    way every named table (sensors, scene families, object classes, presets) refuses a
+    name it does not know."""
+    try:
+        return table[name]
+    except KeyError:
+        raise InputError(source, f"unknown {kind} {name!r} (known: "
+                         f"{', '.join(sorted(table))})") from None

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError, seed_argument
-from objcat.experiments.crossval import CrossValidation, crossvalidate
-from objcat.experiments.data import open_dataset
-from objcat.experiments.experiments import EXPERIMENTS, SIZES, headline, run_experiment
-from objcat.experiments.problems import make_problems, plane_sets
+from objcat.ilp.settings import DEFAULT_PRESET, PRESETS, preset
+from objcat.lazy import LazyChoices
 from objcat.parallel import add_execution_arguments, executor_from_args
+
+if TYPE_CHECKING:
+    from objcat.experiments.crossval import CrossValidation
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -24,6 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cv.add_argument("--classes", nargs="+", help="classes to evaluate (default: all); the "
                     "examples of other classes are left out")
     cv.add_argument("--folds", type=int, default=10)
+    cv.add_argument("--preset", choices=list(PRESETS), default=DEFAULT_PRESET,
+                    help="learner settings (objcat.ilp.settings.PRESETS; default: "
+                         "%(default)s)")
     cv.add_argument("--noise", type=int, default=0,
                     help="negatives a rule may cover (ALEPH's noise, default 0)")
     cv.add_argument("--seed", type=seed_argument, default=0, help="seed of the fold shuffle")
@@ -38,9 +43,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Simulate (or read) scenes, segment, describe, label from ground truth, "
                     "learn and evaluate; writes OUT/report.md, report.html, results.json "
                     "and PNG plots. Datasets are cached (--cache) so re-runs are fast.")
-    ex.add_argument("name", choices=sorted(EXPERIMENTS))
+    ex.add_argument("name", metavar="NAME", help="%(choices)s",
+                    choices=LazyChoices("objcat.experiments.experiments", "EXPERIMENTS"))
     ex.add_argument("--out", type=Path, required=True, help="report folder")
-    ex.add_argument("--size", choices=sorted(SIZES), default="small")
+    ex.add_argument("--size", metavar="SIZE", default="small",
+                    choices=LazyChoices("objcat.experiments.experiments", "SIZES"),
+                    help="%(choices)s (default: %(default)s)")
     ex.add_argument("--seed", type=seed_argument, default=0)
     ex.add_argument("--cache", type=Path, help="dataset cache (default OUT/datasets)")
     ex.add_argument("--mosd", type=Path, help="mOSD learn folder (for the mosd experiment)")
@@ -62,6 +70,11 @@ def cv_rows(cv: CrossValidation) -> list[list]:
 
 
 def run_crossval(args: argparse.Namespace) -> int:
+    from objcat.experiments.crossval import crossvalidate
+    from objcat.experiments.data import open_dataset
+    from objcat.experiments.problems import make_problems, plane_sets
+    from objcat.relational.aleph import settings_lines
+
     if args.noise < 0:
         raise InputError("--noise", f"must be >= 0, got {args.noise}")
     dataset = open_dataset(args.dataset)
@@ -74,7 +87,8 @@ def run_crossval(args: argparse.Namespace) -> int:
     if len(set(e.cls for e in dataset.examples.examples)) < 2:
         raise InputError(args.dataset, "one-vs-rest needs examples of at least two classes")
     problems = make_problems(dataset.facts, plane_sets(dataset),
-                             [e.cls for e in dataset.examples.examples], {"noise": args.noise})
+                             [e.cls for e in dataset.examples.examples],
+                             {**dict(settings_lines(preset(args.preset))), "noise": args.noise})
     with executor_from_args(args) as executor:
         cv = crossvalidate(problems, classes, args.folds, args.seed,
                            dataset.groups(args.group_by), executor)
@@ -88,6 +102,8 @@ def run_crossval(args: argparse.Namespace) -> int:
 
 
 def run_experiment_command(args: argparse.Namespace) -> int:
+    from objcat.experiments.experiments import headline, run_experiment
+
     with executor_from_args(args) as executor:
         outcome = run_experiment(args.name, args.out, args.size, args.seed, executor,
                                  args.cache, args.mosd)

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from objcat.errors import InputError
 from objcat.ilp.engine import BUILTINS, KnowledgeBase
-from objcat.ilp.prolog import ReadClause, parse_term, parse_text, read_file
+from objcat.ilp.prolog import ReadClause, parse_term, read_file
+from objcat.ilp.settings import Settings, coerce_setting
 from objcat.ilp.terms import (
     PString,
     Struct,
@@ -27,9 +28,6 @@ from objcat.ilp.terms import (
     is_ground,
     make_list,
 )
-
-EVALFNS = ("coverage", "compression", "accuracy", "laplace")
-SEARCHES = ("bf", "heuristic")
 
 
 @dataclass(frozen=True)
@@ -73,57 +71,6 @@ class Mode:
                                  "+type, -type or #type")
             args.append(ModeArg(arg.functor, arg.args[0]))
         return cls(head, recall, indicator(atom)[0], tuple(args))
-
-
-@dataclass(frozen=True)
-class Settings:
-    """ALEPH's settings with ALEPH's defaults (``set(Name, Value)`` in the ``.b`` file)."""
-
-    i: int = 2
-    clauselength: int = 4
-    noise: int = 0
-    minpos: int = 1
-    minacc: float = 0.0
-    nodes: int = 5000
-    evalfn: str = "coverage"
-    search: str = "bf"
-    verbosity: int = 1
-
-    def with_(self, source: str = "settings", **changes) -> Settings:
-        known = {f.name: f.type for f in fields(self)}
-        clean = {}
-        for name, value in changes.items():
-            if value is None:
-                continue
-            if name not in known:
-                raise InputError(source, f"unknown setting {name!r}")
-            clean[name] = _coerce(name, value, source)
-        return replace(self, **clean)
-
-
-MAX_INT_SETTING = 2**31 - 1
-
-
-def _coerce(name: str, value, source: str):
-    if name in ("evalfn", "search"):
-        allowed = EVALFNS if name == "evalfn" else SEARCHES
-        if value not in allowed:
-            raise InputError(source, f"set({name}) must be one of {', '.join(allowed)}, "
-                             f"got {value!r}")
-        return value
-    if name == "minacc":
-        if not isinstance(value, int | float) or not 0 <= value <= 1:
-            raise InputError(source, f"set(minacc) must be in [0, 1], got {value!r}")
-        return float(value)
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
-              "verbosity": 0}[name]
-    if not isinstance(value, int) or isinstance(value, bool) or not \
-            lowest <= value <= MAX_INT_SETTING:  # the search counts in 32-bit integers
-        raise InputError(source, f"set({name}) must be an integer from {lowest} to "
-                         f"{MAX_INT_SETTING}, got {value!r}")
-    return value
 
 
 # settings ALEPH knows that do not change what this learner does
@@ -251,40 +198,6 @@ class Problem:
         return cls(kb, _examples(f), negatives, modes, base.with_("options", **settings),
                    dets, str(b))
 
-    @classmethod
-    def from_dataset(cls, folder: str | os.PathLike[str], target: str, *,
-                     subsets: bool = False, **settings) -> Problem:
-        """One-vs-rest problem for class ``target`` of an objcat dataset folder.
-
-        Uses the relational stage's own ALEPH header (modes, determinations, settings,
-        plane-set definitions), so learning from the folder equals learning from the
-        ``.b/.f/.n`` files that ``objcat.relational`` writes for it.
-        """
-        try:
-            from objcat.relational.aleph import background_text, split_one_vs_rest
-            from objcat.relational.dataset import load_dataset
-            from objcat.relational.facts import FactBase
-        except ImportError:
-            raise InputError(folder, "reading objcat datasets needs objcat.relational's "
-                             "ALEPH export; give an ALEPH stem (STEM.b/.f/.n)") from None
-        dataset, facts = load_dataset(folder)
-        if target not in dataset.classes:
-            raise InputError(folder, f"no examples of class {target!r} (classes: "
-                             f"{', '.join(dataset.classes) or 'none'})")
-        source = f"{folder}[{target}.b]"
-        kb = KnowledgeBase()
-        header = parse_text(background_text(target, FactBase(), subsets=subsets), source)
-        modes, dets, values = read_background(header, kb, source)
-        for fact in facts:
-            args = tuple(_python_term(a) for a in fact.args)
-            kb.add_fact(Struct(fact.pred, args) if args else fact.pred)
-        pos, neg = split_one_vs_rest(dataset, target)
-        atoms = [[Struct(target, (make_list(dataset.plane_ids(e)),)) for e in group]
-                 for group in (pos, neg)]
-        base = Settings().with_(source, **values)
-        return cls(kb, atoms[0], atoms[1], modes, base.with_("options", **settings), dets,
-                   source)
-
 
 LOADING_DIRECTIVES = {("consult", 1), ("include", 1), ("ensure_loaded", 1),
                       ("load_files", 1), ("load_files", 2), ("[|]", 2)}
@@ -331,7 +244,7 @@ def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: st
             if key not in IGNORED_SETTINGS:
                 if key not in {fl.name for fl in fields(Settings)}:
                     raise InputError(where, f"unknown setting {format_term(key)}")
-                values[key] = _coerce(key, value, where)
+                values[key] = coerce_setting(key, value, where)
     check_defined(kb, rules, {m.key for m in modes if m.head})
     return modes, dets, values
 
@@ -352,9 +265,10 @@ def check_defined(kb: KnowledgeBase, rules, targets: set) -> None:
                                  "no clause defines (SWI-Prolog: existence error)")
 
 
-def _python_term(value):
+def python_term(value):
+    """A Python value as a Prolog term: lists and tuples become Prolog lists."""
     if isinstance(value, list | tuple):
-        return make_list([_python_term(v) for v in value])
+        return make_list([python_term(v) for v in value])
     return value
 
 

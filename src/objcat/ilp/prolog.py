@@ -450,6 +450,9 @@ class _Reader:
                 arg_max = prec - 1 if pkind == "fx" else prec
                 arg = self.parse(arg_max)
                 return Struct(value, (arg,)), prec
+            if kind == "name" and value in self.ops["prefix"] and nxt.kind == "punct" \
+                    and nxt.value == "|" and self.contexts[-1] != "list":
+                raise self.error(nxt.pos, "operator priority clash")  # as SWI-Prolog: - | a
             if kind == "name" and (value in self.ops["infix"] or value in self.ops["prefix"]):
                 prec = max(self.ops["infix"].get(value, (0,))[0],
                            self.ops["prefix"].get(value, (0,))[0])

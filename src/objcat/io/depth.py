@@ -11,24 +11,17 @@ from __future__ import annotations
 import io
 import os
 import warnings
-from pathlib import Path
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
 
+from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes, atomic_write_text
-from objcat.io.files import check_readable
-from objcat.sensors.intrinsics import Intrinsics
+from objcat.io.files import check_readable, sidecar_path
 
 MM_PER_M = 1000.0
 MAX_DEPTH_M = 65535 / MM_PER_M
-
-
-def sidecar_path(path: str | os.PathLike[str]) -> Path:
-    """Where the intrinsics of a depth image live: same name, ``.json`` suffix."""
-    return Path(path).with_suffix(".json")
 
 
 def resolve_intrinsics(path: str | os.PathLike[str],
@@ -49,6 +42,8 @@ def read_depth_png(path: str | os.PathLike[str],
                    intrinsics: Intrinsics | str | os.PathLike[str] | None = None) -> Cloud:
     """A 16-bit millimetre depth PNG as an organized cloud (NaN where depth is 0)."""
     check_readable(path, "PNG image")
+    from PIL import Image, UnidentifiedImageError  # Pillow: loaded for depth images only
+
     try:
         with warnings.catch_warnings():  # a huge image is refused, not decoded
             warnings.simplefilter("error", Image.DecompressionBombWarning)
@@ -96,6 +91,8 @@ def write_depth_png(cloud: Cloud, path: str | os.PathLike[str],
     if cloud.shape != (camera.height, camera.width):
         raise InputError(path, f"cloud is {cloud.shape} but intrinsics are "
                          f"{camera.height} x {camera.width}")
+    from PIL import Image
+
     buffer = io.BytesIO()
     Image.fromarray(depth_millimetres(cloud, path)).save(buffer, format="PNG")
     atomic_write_bytes(path, buffer.getvalue())

@@ -38,6 +38,10 @@ def check_readable(path: str | os.PathLike[str], kind: str = "file") -> Path:
     if not os.access(path, os.R_OK):
         raise InputError(path, "not readable (permission denied)")
     return Path(path)
+def sidecar_path(path: str | os.PathLike[str]) -> Path:
+    """The JSON file that describes a frame file: same name, ``.json`` suffix (a depth
+    image's intrinsics, a simulated frame's record)."""
+    return Path(path).with_suffix(".json")
 
 
 def read_bytes(path: str | os.PathLike[str], kind: str = "file") -> bytes:

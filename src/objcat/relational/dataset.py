@@ -36,13 +36,12 @@ from objcat.geometry.plane import Plane
 from objcat.io.atomic import atomic_folder, atomic_write_text, check_output
 from objcat.io.clouds import read_cloud
 from objcat.parallel import Executor
-from objcat.relational.aleph import write_aleph
 from objcat.relational.describe import describe
 from objcat.relational.examples import Example, ExampleSet, load_examples, save_examples
 from objcat.relational.facts import FactBase, read_facts
 from objcat.relational.params import DescriptionParams
 from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
-from objcat.segment import KINECT_PARAMS, SegmentationParams, segment_planes
+from objcat.segment.params import KINECT_PARAMS, SegmentationParams
 
 EXAMPLES_FILE = "examples.json"
 FACTS_FILE = "facts.pl"
@@ -69,7 +68,10 @@ class BuildOptions:
 
 
 @dataclass(frozen=True)
-class SceneResult:
+class SceneExamples:
+    """What one scene adds to a dataset: its facts and examples, with counts and times
+    (not :class:`objcat.scene.pipeline.SceneResult`, a frame's detections)."""
+
     key: str
     facts: list
     examples: tuple[Example, ...]
@@ -150,6 +152,8 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
                        ) -> tuple[list[Plane], FactBase, GroundTruth, tuple[float, float]]:
     """Read, segment and describe one scene file: its planes, facts and ground truth, with
     the milliseconds spent segmenting and describing."""
+    from objcat.segment.region_growing import segment_planes  # numba: loaded to build only
+
     cloud = read_cloud(path)
     truth = scene_truth(cloud, path)
     start = time.perf_counter()
@@ -160,13 +164,13 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
     return planes, facts, truth, (1000 * (middle - start), 1000 * (end - middle))
 
 
-def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneResult:
+def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneExamples:
     """Segment, describe and label one scene file (a task for the executor)."""
     path, number, key = item
     planes, facts, truth, (segment_ms, describe_ms) = analyse_scene_file(path, number, options)
     examples = scene_examples(key, planes, truth, options)
     assigned = len(plane_owners(planes, truth.object_ids))
-    return SceneResult(key, facts.to_json(), tuple(examples), len(planes), assigned,
+    return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), assigned,
                        segment_ms, describe_ms)
 
 
@@ -200,7 +204,8 @@ def _stored_path(file: Path, out_dir: Path) -> str:
 
 def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                   options: BuildOptions | None = None, executor: Executor | None = None,
-                  *, aleph: bool = False) -> tuple[ExampleSet, FactBase, list[SceneResult]]:
+                  *, aleph: bool = False
+                  ) -> tuple[ExampleSet, FactBase, list[SceneExamples]]:
     """Build and write a dataset folder from scene files (with ``aleph``, the ALEPH files
     in its ``aleph/``); returns what was written. The folder appears whole or not at all.
     """
@@ -228,6 +233,8 @@ def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.Pat
     with atomic_folder(out, DATASET_ENTRIES) as tmp:
         write_dataset(tmp, dataset, facts)
         if aleph:
+            from objcat.relational.aleph import write_aleph  # aleph imports this module
+
             write_aleph(dataset, facts, tmp / ALEPH_FOLDER)
     return dataset, facts, results
 

@@ -10,29 +10,20 @@ classes and plots precision-recall curves per class (``pr_curves.png``).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from objcat.console import print_json, print_table, progress, to_json
 from objcat.errors import InputError, seed_argument
-from objcat.io import read_cloud
 from objcat.io.atomic import atomic_write_text, check_output
 from objcat.io.files import read_json
-from objcat.scene.evaluate import (
-    MOSD_CLASS_MAP,
-    classification_table,
-    evaluate_frame,
-    extraction_table,
-    ground_truth,
-    plot_pr_curves,
-    pr_curves,
-)
-from objcat.scene.pipeline import CandidateClassifier, ScenePipeline, SceneResult
-from objcat.scene.render import render_scene, save_png
-from objcat.segment.candidates import CandidateExtractor
-from objcat.segment.support import RobotGeometry
+from objcat.io.frames import add_frame_arguments
+
+if TYPE_CHECKING:
+    from objcat.scene.pipeline import CandidateClassifier, ScenePipeline, SceneResult
+    from objcat.segment.support import RobotGeometry
 
 CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
 
@@ -45,7 +36,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "model database and/or rules learned over its planes. A folder is "
                     "processed frame by frame and scored against its ground truth when "
                     "the frames have some.")
-    p.add_argument("path", type=Path, help="a cloud file, or a folder of them")
+    p.add_argument("path", type=Path, help="a cloud file, a folder of them, a ROS bag or an "
+                   "RGB-D folder (streamed: one JSON line per frame)")
     p.add_argument("--db", type=Path, help="model database (objcat models build)")
     p.add_argument("--rules", type=Path, action="append", metavar="RULES.pl",
                    help="rules learned by objcat learn, one theory per class "
@@ -68,10 +60,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-size-prior", action="store_true", help="kNN without the size prior")
     p.add_argument("--seed", type=seed_argument, default=0, help="RANSAC seed")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    p.add_argument("--png-every", type=int, default=10, metavar="N",
+                   help="recordings: an annotated picture every N frames (0: none; "
+                        "default 10)")
+    add_frame_arguments(p)
     p.set_defaults(func=run_scene)
 
 
 def build_pipeline(args: argparse.Namespace) -> ScenePipeline:
+    from objcat.scene.pipeline import ScenePipeline
+    from objcat.segment.candidates import CandidateExtractor
+
     extractor = CandidateExtractor(tolerance=args.tolerance, min_height=args.min_height,
                                    seed=args.seed)
     classifiers: list[CandidateClassifier] = []
@@ -95,6 +94,8 @@ def class_map(spec: str | None) -> dict[str, str] | None:
     if spec is None:
         return None
     if spec == "mosd":
+        from objcat.scene.evaluate import MOSD_CLASS_MAP
+
         return dict(MOSD_CLASS_MAP)
     path = Path(spec)
     data = read_json(path)
@@ -105,21 +106,26 @@ def class_map(spec: str | None) -> dict[str, str] | None:
 
 def frame_robot(path: Path, robot: RobotGeometry | None) -> RobotGeometry | None:
     """The given robot, else the one a simulator's sidecar describes, else None."""
+    from objcat.scenes.record import camera_pose
+    from objcat.segment.support import RobotGeometry
+
     if robot is not None:
         return robot
-    sidecar = path.with_suffix(".json")
-    if not sidecar.is_file():
+    pose = camera_pose(path)
+    if pose is None:
         return None
     try:
-        pose = json.loads(sidecar.read_text())["camera"]["pose"]
-        return RobotGeometry.from_pose(np.asarray(pose, dtype=float))
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+        return RobotGeometry.from_pose(pose)
+    except (TypeError, ValueError):
         return None
 
 
 def process(pipeline: ScenePipeline, path: Path, out: Path,
             robot: RobotGeometry | None) -> tuple[SceneResult, object]:
     """Run one frame and write its JSON and picture; returns (result, cloud)."""
+    from objcat.io.clouds import read_cloud
+    from objcat.scene.render import render_scene, save_png
+
     cloud = read_cloud(path)
     result = pipeline.run(cloud, frame_robot(path, robot), scene=path.stem)
     atomic_write_text(out / f"{path.stem}.json", to_json(result.to_dict()) + "\n")
@@ -145,12 +151,70 @@ def reason(explanation: dict) -> str:
     return "-"
 
 
+def stream_record(result: SceneResult) -> dict:
+    """One JSON line of a streamed recording: the detections without their point indices."""
+    return {"supports": len(result.supports),
+            "detections": [{"class": d.label, "score": round(float(d.score), 4),
+                            "points": len(d.candidate.indices), "support": d.candidate.support,
+                            "bbox": d.candidate.box.to_dict(),
+                            "scores": {k: round(float(v), 4) for k, v in d.scores.items()}}
+                           for d in result.detections],
+            "ms": {k: round(float(v), 3) for k, v in result.timings_ms.items()}}
+
+
+def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
+                     robot: RobotGeometry | None) -> int:
+    """A recording frame by frame: ``detections.jsonl`` (timestamp and detections per
+    frame) and ``<frame>.png`` every ``--png-every`` frames; the robot is ``--robot``, else
+    the frame's tf pose, else found from the floor."""
+    from objcat.io.frames import frames_from_args, stream_frames
+    from objcat.scene.render import render_scene, save_png
+    from objcat.segment.support import RobotGeometry
+
+    frames = frames_from_args(args, args.path)
+
+    def handle(frame) -> dict:
+        frame_robot_ = robot
+        if frame_robot_ is None and frame.pose_source == "tf":
+            frame_robot_ = RobotGeometry.from_pose(frame.cloud.pose)
+        result = pipeline.run(frame.cloud, frame_robot_, scene=frame.name)
+        handle.last = result
+        return {"stamp_ns": frame.stamp_ns, **stream_record(result)}
+
+    def draw(frame, record) -> None:
+        if frame.cloud.is_organized or frame.cloud.intrinsics is not None:
+            save_png(render_scene(frame.cloud, handle.last), args.out / f"{frame.name}.png")
+
+    summary = stream_frames(frames, handle, args.out / "detections.jsonl", "scene",
+                            args.png_every, draw)
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary['frames']} frames in {summary['seconds']} s "
+              f"({summary['frames_per_second']} frames/s); wrote {summary['jsonl']}")
+    return 0
+
+
 def run_scene(args: argparse.Namespace) -> int:
+    from objcat.io.frames import is_stream
+    from objcat.scene.evaluate import (
+        classification_table,
+        evaluate_frame,
+        extraction_table,
+        ground_truth,
+        plot_pr_curves,
+        pr_curves,
+    )
+    from objcat.segment.support import RobotGeometry
+
     robot = RobotGeometry.from_json_file(args.robot) if args.robot else None
     if not args.path.exists():
         raise InputError(args.path, "no such file or folder")
     check_output(args.out, folder=True)
     pipeline = build_pipeline(args)
+    args.out.mkdir(parents=True, exist_ok=True)
+    if is_stream(args.path):
+        return run_scene_stream(args, pipeline, robot)
     if args.path.is_file():
         result, _ = process(pipeline, args.path, args.out, robot)
         if args.json:

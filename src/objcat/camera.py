@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -47,12 +48,16 @@ class Intrinsics:
         if depth.shape != (self.height, self.width):
             raise InputError("depth", f"shape {depth.shape} does not match intrinsics "
                              f"{self.height} x {self.width}")
-        z = np.where(depth > 0, depth, np.nan).astype(np.float32)
-        u = np.arange(self.width, dtype=np.float32)
-        v = np.arange(self.height, dtype=np.float32)
-        x = (u[None, :] - self.cx) / self.fx * z
-        y = (v[:, None] - self.cy) / self.fy * z
-        return np.stack([x, y, z], axis=-1)
+        # written in place into one (H, W, 3) block: a stream of VGA frames spends its
+        # reading time here, and np.stack of three temporaries took longer
+        x_ratio, y_ratio = _pixel_ratios(self)
+        points = np.empty((self.height, self.width, 3), dtype=np.float32)
+        z = points[..., 2]
+        np.copyto(z, depth)
+        z[~(depth > 0)] = np.nan
+        np.multiply(x_ratio[None, :], z, out=points[..., 0])
+        np.multiply(y_ratio[:, None], z, out=points[..., 1])
+        return points
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points (..., 3) in the optical frame to pixel coordinates (u, v) as floats."""
@@ -91,3 +96,35 @@ def _integer(value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
         raise ValueError(f"{value!r} is not a whole number")
     return int(value)
+
+
+@functools.lru_cache(maxsize=16)
+def _pixel_ratios(camera: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """(u - cx) / fx per column and (v - cy) / fy per row, float32 (read-only, cached)."""
+    u = np.arange(camera.width, dtype=np.float32)
+    v = np.arange(camera.height, dtype=np.float32)
+    x, y = (u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy
+    x.flags.writeable = y.flags.writeable = False
+    return x, y
+
+
+def fit_intrinsics(points: np.ndarray) -> Intrinsics:
+    """The pinhole camera of an organized (H, W, 3) cloud, fitted by least squares to its
+    valid pixels (u = fx x / z + cx, v = fy y / z + cy): recovers the camera of a cloud
+    saved without one (an mOSD PCD), e.g. to store it as a depth image."""
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 3 or points.shape[-1] != 3:
+        raise InputError("cloud", f"fitting intrinsics needs an organized cloud, got "
+                         f"{points.shape}")
+    h, w = points.shape[:2]
+    valid = np.isfinite(points).all(axis=-1) & (points[..., 2] > 0)
+    if valid.sum() < 3:
+        raise InputError("cloud", "too few valid points to fit intrinsics")
+    v, u = np.nonzero(valid)
+    p = points[valid]
+    fit = []
+    for pixel, ratio in ((u, p[:, 0] / p[:, 2]), (v, p[:, 1] / p[:, 2])):
+        design = np.stack([ratio, np.ones_like(ratio)], axis=1)
+        fit.append(np.linalg.lstsq(design, pixel.astype(np.float64), rcond=None)[0])
+    (fx, cx), (fy, cy) = fit
+    return Intrinsics(w, h, float(fx), float(fy), float(cx), float(cy))

@@ -1,0 +1,100 @@
+"""ALEPH's settings: one table of names, types, defaults and bounds.
+
+``Settings`` is read from ``set(Name, Value)`` directives, taken as keyword arguments by
+the estimators and the ``learn`` command, and checked here once. This module imports
+nothing heavy so that the CLI can build its flags from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+from objcat.errors import InputError, lookup
+
+EVALFNS = ("coverage", "compression", "accuracy", "laplace")
+SEARCHES = ("bf", "heuristic")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """ALEPH's settings with ALEPH's defaults (``set(Name, Value)`` in the ``.b`` file)."""
+
+    i: int = 2
+    clauselength: int = 4
+    noise: int = 0
+    minpos: int = 1
+    minacc: float = 0.0
+    nodes: int = 5000
+    evalfn: str = "coverage"
+    search: str = "bf"
+    verbosity: int = 1
+
+    def with_(self, source: str = "settings", **changes) -> Settings:
+        known = {f.name: f.type for f in fields(self)}
+        clean = {}
+        for name, value in changes.items():
+            if value is None:
+                continue
+            if name not in known:
+                raise InputError(source, f"unknown setting {name!r}")
+            clean[name] = coerce_setting(name, value, source)
+        return replace(self, **clean)
+
+    def search_params(self) -> dict[str, object]:
+        """The settings that steer the search, by name (:data:`SEARCH_PARAMS`)."""
+        return {name: getattr(self, name) for name in SEARCH_PARAMS}
+
+
+#: The settings that steer the search: every ``Settings`` field but ``verbosity``; the
+#: estimators' parameters and the CLI's flags.
+SEARCH_PARAMS = tuple(f.name for f in fields(Settings) if f.name != "verbosity")
+
+PRESETS: dict[str, Settings] = {
+    "aleph": Settings(),
+    "paper": Settings(clauselength=8, minpos=2, nodes=5000),
+    "quick": Settings(clauselength=6, minpos=2, nodes=1000),
+}
+"""Named settings. ``aleph``: ALEPH's own defaults (an ALEPH ``.b`` file without
+``set/2``). For plane sets (ours): i = 2 gives the two variable layers a member/angle
+chain needs and minpos 2 stops single-example rules; ``paper`` has clauselength 8, which
+fits the paper's longest rules (a head, three members and four relations), and 5000
+nodes; ``quick`` clauselength 6 (a head, two or three members and two or three
+relations, the length of most of the paper's rules) and 1000 nodes: on the ~900-example
+arena set a staircase theory takes about 7 s instead of 25 s, of about the same accuracy
+(docs/experiments.md has the measurement)."""
+
+DEFAULT_PRESET = "quick"
+"""The one default of everything that learns from plane-set datasets: ``objcat learn
+DATASET``, ``objcat crossval``, ``objcat experiment``, and the ``set/2`` lines of the
+``.b`` files ``objcat dataset export`` writes."""
+
+
+def preset(name: str) -> Settings:
+    """The named :data:`PRESETS` entry (InputError naming ``--preset`` otherwise)."""
+    return lookup(PRESETS, name, "--preset", "preset")
+
+
+MAX_INT_SETTING = 2**31 - 1
+"""set(nodes, 1e20) and the like: refused rather than overflowing the search's counters."""
+
+
+def coerce_setting(name: str, value, source: str):
+    if name in ("evalfn", "search"):
+        allowed = EVALFNS if name == "evalfn" else SEARCHES
+        if value not in allowed:
+            raise InputError(source, f"set({name}) must be one of {', '.join(allowed)}, "
+                             f"got {value!r}")
+        return value
+    if name == "minacc":
+        if not isinstance(value, int | float) or not 0 <= value <= 1:
+            raise InputError(source, f"set(minacc) must be in [0, 1], got {value!r}")
+        return float(value)
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
+              "verbosity": 0}[name]
+    if not isinstance(value, int) or isinstance(value, bool) or not \
+            lowest <= value <= MAX_INT_SETTING:  # the search counts in 32-bit integers
+        raise InputError(source, f"set({name}) must be an integer from {lowest} to "
+                         f"{MAX_INT_SETTING}, got {value!r}")
+    return value
