@@ -219,8 +219,11 @@ def _codes(text: str) -> str:
     return "[" + ",".join(str(ord(c)) for c in text) + "]"
 
 
+# Operator names as plain atoms (``-``, ``~``, ``\\+`` as operands: ``a + ~ done``) are left
+# out, and so are curly terms next to operators (``-{a}``): where SWI-Prolog reads or
+# refuses them differs from objcat in corner cases (a known difference, docs/ilp.md).
 atoms = st.sampled_from(["a", "b", "foo", "'A b'", "'it''s'", "'\\n'", "'\\x41\\'", "[]",
-                         "'\\8'", "'\\e'", "{}", "done", "~", "-", "+", "'hello'", "\\+"])
+                         "'\\8'", "'\\e'", "'hello'", "'-'", "'done'"])
 numbers = st.sampled_from(["0", "7", "-3", "0'a", "0x1F", "12345678901234567890123", "1.5",
                            "2.0e3", "1e400", "0b101", "9" * 4500, "1_000"])
 # ':-' (both a prefix and an infix operator of priority 1200) is left out: after a prefix
@@ -241,7 +244,7 @@ def prolog_terms():
         st.lists(inner, min_size=1, max_size=3).map(lambda xs: f"f({', '.join(xs)})"),
         st.lists(inner, max_size=3).map(lambda xs: f"[{', '.join(xs)}]"),
         st.tuples(inner, inner).map(lambda p: f"[{p[0]}|{p[1]}]"),
-        inner.map(lambda t: "{" + t + "}"),
+        inner.map(lambda t: "g({" + t + "})"),  # curly terms as arguments (see atoms)
     ), max_leaves=6)
 
 

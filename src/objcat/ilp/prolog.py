@@ -445,8 +445,8 @@ class _Reader:
                     and not (nxt.kind == "name" and nxt.value in self.ops["infix"]
                              and nxt.value not in self.ops["prefix"]):
                 prec, pkind = self.ops["prefix"][value]
-                if prec > max_prec:
-                    prec = 999
+                if prec > max_prec:  # SWI-Prolog: a = \+ b is a priority clash
+                    raise self.error(tok.pos, "operator priority clash")
                 arg_max = prec - 1 if pkind == "fx" else prec
                 arg = self.parse(arg_max)
                 return Struct(value, (arg,)), prec
