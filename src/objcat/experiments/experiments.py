@@ -48,6 +48,7 @@ from objcat.ilp import Theory
 from objcat.io.atomic import atomic_write_text
 from objcat.parallel import Executor
 from objcat.relational.dataset import BuildOptions
+from objcat.relational.params import GRIDS, DescriptionParams
 
 PAPER = {"no noise": (97.61, 96.09, 91.36), "noise 10": (97.25, 91.12, 94.09)}
 """Mean accuracy, precision, recall of the paper's Tables 1 and 2 (real arena data)."""
@@ -76,17 +77,22 @@ class Size:
     mosd_folds: int
     objects: tuple[int, int] = (2, 4)
     floor_classes: tuple[str, ...] | None = None
+    angle_scenes: int = 100
+    """Scenes of the recursion experiment's angle-only data set."""
 
 
 SIZES = {
     "small": Size(scenes=12, folds=3, noise=2, instance_scenes=10, instances=2,
                   mosd_scenes=(0, 1, 2, 3, 33, 34, 35, 36), mosd_folds=2,
-                  objects=(3, 4)),
-    "full": Size(scenes=440, folds=10, noise=10, instance_scenes=120, instances=3,
+                  objects=(3, 4), angle_scenes=24),
+    "medium": Size(scenes=120, folds=5, noise=10, instance_scenes=120, instances=5,
+                   mosd_scenes=None, mosd_folds=10),
+    "full": Size(scenes=440, folds=10, noise=10, instance_scenes=120, instances=5,
                  mosd_scenes=None, mosd_folds=10),
     "demo": Size(scenes=10, folds=2, noise=2, instance_scenes=8, instances=2,
                  mosd_scenes=(0, 1, 33, 34), mosd_folds=2, objects=(3, 4),
-                 floor_classes=("staircase", "staircase", "step", "wall", "box")),
+                 floor_classes=("staircase", "staircase", "step", "wall", "box"),
+                 angle_scenes=24),
 }
 
 
@@ -450,9 +456,97 @@ def mosd(ctx: Context) -> Outcome:
     return Outcome(report, {"examples": len(labels), "scenes": len(files), **results})
 
 
+@dataclass(frozen=True)
+class Row:
+    """One row of the loss decomposition: changes to the scenes (SimulationSpec fields),
+    the description (DescriptionParams fields), the plane source and the learner."""
+
+    name: str
+    scenes: dict = field(default_factory=dict)
+    description: dict = field(default_factory=dict)
+    planes: str = "segmented"
+    settings: dict = field(default_factory=dict)
+
+
+BEFORE = Row("before (issue 19's starting point)",
+             {"camera": "low", "catalogue": "random"},
+             {"frame": "sensor", "top_view": "ours", **GRIDS["30"]})
+"""The pipeline the decomposition starts from, written out so that the rows stay the
+same when the defaults move."""
+
+_MAST_NIST = {"camera": "mast", "catalogue": "nist"}
+DECOMPOSITION = (
+    BEFORE,
+    Row("1. oracle planes (simulator parts)", planes="oracle"),
+    Row("2a. gravity frame", description={"frame": "gravity"}),
+    Row("2b. mast camera (pitch 20-60), sensor frame", {"camera": "mast"}),
+    Row("2c. mast camera, gravity frame", {"camera": "mast"}, {"frame": "gravity"}),
+    Row("3. paper bin grid (22.5 degrees)", description=GRIDS["22.5"]),
+    Row("4. NIST arena elements (with 2a's gravity frame)", {"catalogue": "nist"},
+        {"frame": "gravity"}),
+    Row("2c + 4: mast, gravity, NIST", _MAST_NIST, {"frame": "gravity"}),
+    Row("1 again on 2c + 4 (oracle planes)", _MAST_NIST, {"frame": "gravity"},
+        planes="oracle"),
+)
+"""The rows of docs/experiments.md's decomposition table: each changes one thing against
+BEFORE on the same seed (the mast rows also the frame, which is their question; the last
+two stack the helpful rows); ``decompose`` adds today's defaults and, last, the learner
+settings on them."""
+LEARNER_ROW = {"clauselength": 8, "nodes": 5000}
+"""Row 6: the learner's budget, tried on today's defaults after rows 1-5."""
+
+
+def _row_options(row: Row) -> tuple[dict, BuildOptions, dict]:
+    spec = {**BEFORE.scenes, **row.scenes}
+    description = DescriptionParams(**{**BEFORE.description, **row.description})
+    return spec, replace(ARENA_BUILD, description=description, planes=row.planes), \
+        dict(row.settings)
+
+
+def decompose(ctx: Context) -> Outcome:
+    """Issue 19's loss decomposition: noise-0 CV of the five classes, one change per row
+    against the starting pipeline, then today's defaults; the same scenes and folds."""
+    rows = list(DECOMPOSITION) + [Row("today's defaults (2c + 4 + 3)"),
+                                  Row("6. today's defaults, clauselength 8, nodes 5000",
+                                      settings=LEARNER_ROW)]
+    report = Report("Decomposition of the loss against the paper (no noise)")
+    table, results = [], {}
+    for row in rows:
+        if "today's defaults" in row.name:
+            ds, settings = ctx.arena(), dict(row.settings)
+        else:
+            spec, options, settings = _row_options(row)
+            ds = ctx.arena(options, **spec)
+        ds = ds.select(PAPER_CLASSES)
+        labels = _labels(ds)
+        problems = make_problems(ds.facts, plane_sets(ds), labels, {"noise": 0, **settings})
+        cv = ctx.crossval(problems, _evaluable(ds, labels, ctx.size.folds),
+                          ds.groups("scene"))
+        mean = cv.mean
+        per_class = "; ".join(f"{c} {100 * s.precision:.0f}/{100 * s.recall:.0f}/"
+                              f"{s.rules:.0f}" for c, s in cv.classes.items())
+        table.append([row.name, len(labels), *(100 * mean[k] for k in
+                                               ("accuracy", "precision", "recall")),
+                      per_class])
+        results[row.name] = {"examples": len(labels), **cv.to_dict()}
+    report.text(f"Seed {ctx.seed}, {ctx.size.scenes} arena scenes, {ctx.size.folds} "
+                "scene-grouped folds, noise 0. Per class: precision / recall / general "
+                "rules per theory.")
+    report.table(table, ["row", "examples", "accuracy", "precision", "recall",
+                         "per class P/R/rules"])
+def recursion(ctx: Context) -> Outcome:
+    """The paper's Metagol experiment (:mod:`objcat.experiments.recursion`)."""
+    from objcat.experiments import recursion as rec
+    report = Report("Recursion: meta-interpretive learning vs the ALEPH-style learner")
+    results = rec.run(ctx.out, ctx.size.angle_scenes, ctx.size.folds, ctx.seed, ctx.datasets,
+                      ctx.executor, report)
+    return Outcome(report, results)
+
+
 EXPERIMENTS: dict[str, Callable[[Context], Outcome]] = {
     "noise": noise, "background": background, "ablation": ablation,
-    "robustness": robustness, "nonrelational": nonrelational, "mosd": mosd}
+    "robustness": robustness, "nonrelational": nonrelational, "mosd": mosd,
+    "decompose": decompose, "recursion": recursion}
 
 
 def run_experiment(name: str, out: str | os.PathLike[str], size: str = "small", seed: int = 0,

@@ -24,6 +24,7 @@ its optimistic score (all of its positives, no negatives) can beat the best so f
 from __future__ import annotations
 
 import heapq
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -145,6 +146,7 @@ class SearchResult:
     neg: int
     score: float
     nodes: int
+    good: tuple = ()               # set(good, true): every new best (body, P, N) in order
 
 
 def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.ndarray,
@@ -178,6 +180,11 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     outputs = [mask(lit.outputs) for lit in lits]
     tables = TableCache(kb, root, lits, need, is_pos, inputs, outputs,
                          {} if composites is None else composites)
+    margin = tables.margin = 1e-9 if settings.explore else 0.0
+    deadline = None if settings.searchtime == float("inf") else \
+        time.perf_counter() + settings.searchtime
+    openlist = settings.openlist
+    good: list = []
     best = SearchResult(None, 1, 0, score(ev, 1, 0, 1), 0)
     hit = np.zeros(n_ex, dtype=bool)
     hit[root.m[:, 0]] = True
@@ -186,6 +193,7 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     nodes = 1
     if acceptable(settings, p, n) and score(ev, p, n, 1) > best.score:
         best = SearchResult((), p, n, score(ev, p, n, 1), nodes)
+        good.append(((), p, n))
 
     bf = settings.search == "bf"
     first = score(ev, p, n, 1)
@@ -195,8 +203,11 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     minacc, budget = float(settings.minacc), settings.nodes
     refinements: dict[tuple[int, int], tuple[np.ndarray, list[int]]] = {}
     while heap and nodes < budget:
+        if deadline is not None and time.perf_counter() > deadline:
+            break                                  # set(searchtime, T): keep the best so far
         _, _, _, length, body, bound, p, n = heapq.heappop(heap)
-        if n == 0 or p < settings.minpos or score(ev, p, 0, length + 1) <= best.score:
+        if n == 0 or p < settings.minpos or \
+                score(ev, p, 0, length + 1) <= best.score - margin:
             continue
         start = body[-1] + 1 if body else 0
         found = refinements.get((start, bound))
@@ -211,22 +222,28 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
         verdict = tables.judge(body, children, rules)
         if verdict is None:
             counts = tables.child_counts(body, children)
-            top, keep, scores = _decide(counts, *rules)
+            top, keep, scores = _decide(counts, *rules, *((margin,) if margin else ()))
             pn, scores = counts.tolist(), scores.tolist()
             verdict = (top, *pn[max(top, 0)], [(i, scores[i], *pn[i]) for i in keep.tolist()])
         top, cp, cn, kept = verdict
         if top >= 0:
             best = SearchResult(body + (kids[top],), cp, cn, score(ev, cp, cn, clen),
                                 nodes + top + 1)
+            good.append((best.body, cp, cn))
         for i, sc, kp, kn in kept:
             k = kids[i]
             order = (clen, -sc) if bf else (-sc, clen)
             heapq.heappush(heap, (*order, tie, clen, body + (k,), bound | outputs[k], kp, kn))
             tie += 1
+        if len(heap) > openlist:                   # set(openlist, W): a beam of W
+            heap = heapq.nsmallest(int(openlist), heap)
+            heapq.heapify(heap)
         nodes += min(len(kids), budget - nodes)
         if on_node is not None:
             on_node(nodes)
     best.nodes = nodes
+    if settings.good:
+        best.good = tuple(good)
     return best
 
 
@@ -264,9 +281,14 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
     rules: list[Rule] = []
     total_nodes = 0
     composites: dict = {}     # valid for every search: their examples only shrink
+    rng = np.random.default_rng(0)
+    good: list[Rule] = []
     while remaining.any():
-        first = int(np.flatnonzero(remaining)[0])
-        bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
+        left_ids = np.flatnonzero(remaining)
+        seeds = [int(left_ids[0])]
+        if settings.samplesize > 0 and len(left_ids) > 1:   # ALEPH's samplesize: best of k
+            seeds = sorted(rng.choice(left_ids, min(settings.samplesize, len(left_ids)),
+                                      replace=False).tolist())
         active = np.r_[remaining, np.ones(len(neg), bool)]
         done, left, shown = total_nodes, int(remaining.sum()), [0]
 
@@ -275,9 +297,20 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
                 shown[0] = n // 200
                 on_event(InduceEvent(len(rules), left, len(pos), done + n))
 
-        found = search(kb, bottom, everything[active], is_pos[active], settings,
-                       report if on_event is not None else None, composites)
-        total_nodes += found.nodes
+        chosen = None
+        for first in seeds:
+            bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
+            found = search(kb, bottom, everything[active], is_pos[active], settings,
+                           report if on_event is not None else None, composites)
+            total_nodes += found.nodes
+            if found.body is not None and found.score < settings.minscore:
+                found.body = None                  # ALEPH's minscore: not acceptable
+            if chosen is None or (found.body is not None and (
+                    chosen[1].body is None or found.score > chosen[1].score)):
+                chosen = (first, found, bottom)
+            good += [Rule.make(bottom.head, tuple(bottom.literals[k].literal for k in b))
+                     .with_cover(gp, gn) for b, gp, gn in found.good]
+        first, found, bottom = chosen
         if found.body is None:
             head, body = problem.positives[first], ()
         else:
@@ -292,4 +325,4 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
         rules.append(rule)
         if on_event is not None:
             on_event(InduceEvent(len(rules), int(remaining.sum()), len(pos), total_nodes, rule))
-    return Theory(problem.target, tuple(rules), nodes=total_nodes)
+    return Theory(problem.target, tuple(rules), nodes=total_nodes, good=tuple(good))

@@ -17,7 +17,7 @@ from pathlib import Path
 from objcat.errors import InputError
 from objcat.ilp.engine import BUILTINS, KnowledgeBase
 from objcat.ilp.prolog import ReadClause, parse_term, read_file
-from objcat.ilp.settings import Settings, coerce_setting
+from objcat.ilp.settings import IGNORED_SETTINGS, Settings, coerce_setting
 from objcat.ilp.terms import (
     PString,
     Struct,
@@ -73,11 +73,6 @@ class Mode:
         return cls(head, recall, indicator(atom)[0], tuple(args))
 
 
-# settings ALEPH knows that do not change what this learner does
-IGNORED_SETTINGS = {"caching", "record", "recordfile", "thread", "depth", "openlist",
-                    "explore", "print", "check_useless", "proof_strategy", "lazy_on_cost",
-                    "refine", "portray_literals", "test_pos", "test_neg", "train_pos",
-                    "train_neg", "samplesize", "prune_defs", "check_redundant"}
 
 
 @dataclass
@@ -95,6 +90,8 @@ class Problem:
     settings: Settings = field(default_factory=Settings)
     determinations: Sequence[tuple[tuple[str, int], tuple[str, int]]] = ()
     source: str = "problem"
+    notes: Sequence[str] = ()
+    """Warnings for the user (ALEPH settings read but without effect here)."""
 
     def __post_init__(self):
         if not isinstance(self.background, KnowledgeBase):
@@ -106,6 +103,7 @@ class Problem:
         self.negatives = [_as_term(t, self.source) for t in self.negatives]
         self.modes = [m if isinstance(m, Mode) else parse_mode(m, self.source)
                       for m in self.modes]
+        self.background.depth = self.settings.depth
         self.validate()
 
     @property
@@ -192,11 +190,12 @@ class Problem:
         if not f.exists():
             raise InputError(f, "no such file (the positive examples)")
         kb = KnowledgeBase()
-        modes, dets, values = read_background(read_file(b), kb, str(b))
+        notes: list[str] = []
+        modes, dets, values = read_background(read_file(b), kb, str(b), notes)
         negatives = _examples(n) if n.exists() else []
         base = Settings().with_(str(b), **values)
         return cls(kb, _examples(f), negatives, modes, base.with_("options", **settings),
-                   dets, str(b))
+                   dets, str(b), notes)
 
 
 LOADING_DIRECTIVES = {("consult", 1), ("include", 1), ("ensure_loaded", 1),
@@ -206,8 +205,10 @@ that a file SWI-Prolog would load, or report missing, is not silently left out."
 EXAMPLE_FILE_SETTINGS = {"train_pos", "train_neg", "test_pos", "test_neg"}
 
 
-def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: str):
+def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: str,
+                    notes: list[str] | None = None):
     """Load a ``.b`` file's clauses into ``kb``; return (modes, determinations, settings).
+    ALEPH settings without effect here are named once each in ``notes``.
 
     What this engine cannot mean as SWI-Prolog does is refused with file:line:col and
     the reason: loading other files, a cut, a clause body that is not a goal, and a rule
@@ -241,9 +242,13 @@ def read_background(clauses: Sequence[ReadClause], kb: KnowledgeBase, source: st
                 kb.declare(_pred_ind(spec, where))
         elif name == "set" and len(args) == 2:
             key, value = args
-            if key not in IGNORED_SETTINGS:
-                if key not in {fl.name for fl in fields(Settings)}:
-                    raise InputError(where, f"unknown setting {format_term(key)}")
+            if key in IGNORED_SETTINGS:
+                note = f"{where}: ALEPH setting {key} is read but has no effect in objcat"
+                if notes is not None and not any(f" setting {key} " in n for n in notes):
+                    notes.append(note)
+            elif key not in {fl.name for fl in fields(Settings)}:
+                raise InputError(where, f"unknown setting {format_term(key)}")
+            else:
                 values[key] = coerce_setting(key, value, where)
     check_defined(kb, rules, {m.key for m in modes if m.head})
     return modes, dets, values

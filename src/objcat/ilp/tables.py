@@ -77,6 +77,7 @@ class TableCache:
         self.selected_rows = 0
         self.starts: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
         self.keeps: dict[tuple, frozenset] = {}     # per table: deferred literals' inputs
+        self.margin = 0.0                           # > 0: ALEPH's explore
 
     def probe(self, k: int, rows: Rows) -> Probe | None:
         """Literal k's probe for tables over ``rows.vars`` (memoised while valid)."""
@@ -246,8 +247,9 @@ class TableCache:
                 at, composites, kids, plain = plan
                 specs = specs[children]
                 specs[at] = composites
+            extra = (self.margin,) if self.margin else ()    # explore only: same call else
             status, top, p, n, keep, scores, rows = _judge(
-                scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules)
+                scope.m, self.is_pos, specs, kids, self.arena.data, pre, sel, *rules, *extra)
             if status != -1:
                 break
             for k in plain:

@@ -32,22 +32,53 @@ from pathlib import Path
 import numpy as np
 
 from objcat.errors import InputError
-from objcat.geometry.plane import Plane
+from objcat.geometry.plane import Plane, plane_from_points
 from objcat.io.atomic import atomic_folder, atomic_write_text, check_output
 from objcat.io.clouds import read_cloud
 from objcat.parallel import Executor
 from objcat.relational.describe import describe
 from objcat.relational.examples import Example, ExampleSet, load_examples, save_examples
 from objcat.relational.facts import FactBase, read_facts
-from objcat.relational.params import DescriptionParams
+from objcat.relational.params import GRIDS, DescriptionParams
 from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
-from objcat.segment.params import KINECT_PARAMS, SegmentationParams
+from objcat.scenes.record import find_record
+from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, SegmentationParams
 
 EXAMPLES_FILE = "examples.json"
 FACTS_FILE = "facts.pl"
 ALEPH_FOLDER = "aleph"
 DATASET_ENTRIES = (EXAMPLES_FILE, FACTS_FILE, ALEPH_FOLDER)
 """What a build writes; anything else in an existing dataset folder is carried over."""
+PARTS_SUFFIX = ".parts.npz"
+PLANE_SOURCES = ("segmented", "oracle")
+
+
+def parts_path(path: str | os.PathLike[str]) -> Path:
+    """The simulator's per-pixel surface part file of a scene (``scene.parts.npz``)."""
+    path = Path(path)
+    return path.with_name(path.stem + PARTS_SUFFIX)
+
+
+def oracle_planes(cloud, path: str | os.PathLike[str], min_points: int,
+                  scene: int | str = 0) -> list[Plane]:
+    """One plane per simulated surface part with at least ``min_points`` measured points
+    (part ids from the scene's ``.parts.npz``: object id * 1000 + part, -1 for none)."""
+    file = parts_path(path)
+    try:
+        with np.load(file) as data:
+            parts = np.asarray(data["parts"]).reshape(-1)
+    except (OSError, KeyError, ValueError) as exc:
+        raise InputError(file, f"no simulator part ids for oracle planes ({exc})") from None
+    points = np.asarray(cloud.points, dtype=np.float64).reshape(-1, 3)
+    if len(parts) != len(points):
+        raise InputError(file, f"{len(parts)} part ids for {len(points)} points")
+    valid = np.isfinite(points).all(axis=1) & (parts >= 0)
+    planes = []
+    for key in np.unique(parts[valid]):
+        indices = np.flatnonzero(valid & (parts == key))
+        if len(indices) >= min_points:
+            planes.append(plane_from_points(points[indices], indices, len(planes), scene))
+    return planes
 
 
 @dataclass(frozen=True)
@@ -61,10 +92,20 @@ class BuildOptions:
     step_class: str | None = None
     support_examples: bool = False
     skip_classes: tuple[str, ...] = NOT_A_CLASS
+    rename: tuple[tuple[str, str], ...] = ()
+    """(class, new name) pairs applied to every example, e.g. the paper's one 'ramp' class
+    for pitch and roll ramps."""
+    planes: str = "segmented"
+    """``segmented``: the planes the region growing finds; ``oracle``: every surface part
+    of the simulator (``<scene>.parts.npz`` beside the scene file) fitted as one plane,
+    the perfect segmentation, to measure what the description and learner reach."""
 
     def __post_init__(self) -> None:
         if self.min_steps < 1:
             raise InputError("min_steps", f"must be >= 1, got {self.min_steps}")
+        if self.planes not in PLANE_SOURCES:
+            raise InputError("planes", f"must be one of {', '.join(PLANE_SOURCES)}, got "
+                             f"{self.planes!r}")
 
 
 @dataclass(frozen=True)
@@ -79,6 +120,33 @@ class SceneExamples:
     assigned: int
     segment_ms: float
     describe_ms: float
+
+
+ARENA_RENAME = (("pitch_ramp", "ramp"), ("roll_ramp", "ramp"))
+"""The paper's five arena classes: its 'pitch/roll ramp' is one class."""
+ARENA_DESCRIPTION = DescriptionParams(frame="gravity", **GRIDS["22.5"])
+"""The arena datasets' description: the paper's language and its 22.5 degree bin grid,
+measured in the gravity-aligned frame (on a robot whose sensor pitches 20-60 degrees the
+sensor frame moves every tread and wall across bins; docs/experiments.md, issue 19's
+decomposition)."""
+ARENA_OPTIONS = BuildOptions(segmentation=KINECT_FAR_PARAMS, description=ARENA_DESCRIPTION,
+                             skip_classes=NOT_A_CLASS + ("clutter",), rename=ARENA_RENAME)
+"""How simulated rescue-arena scenes become examples, in ``objcat dataset build`` (which
+picks it for scenes whose sidecar says ``"family": "arena"``) and in ``objcat
+experiment``: objects stand 0.5-4 m from the Kinect, where the tabletop segmentation
+drops most far planes (KINECT_FAR_PARAMS); the gravity frame; clutter gives no example;
+ramps are one class."""
+
+
+def scene_family(files: Sequence[str | os.PathLike[str]]) -> str | None:
+    """The simulator's scene family (``arena``, ``home``) of the first file with a
+    sidecar, or None (real scans such as mOSD)."""
+    for file in files:
+        record = find_record(file)
+        if record is not None:
+            family = record.get("family")
+            return str(family) if family is not None else None
+    return None
 
 
 def plane_owners(planes: Sequence[Plane], object_ids: np.ndarray) -> dict[int, int]:
@@ -126,8 +194,10 @@ def scene_examples(key: str, planes: Sequence[Plane], truth: GroundTruth,
         members.setdefault(obj, []).append(index)
     steps = plane_steps(planes, truth.steps) if truth.steps is not None else {}
     examples = []
+    rename = dict(options.rename)
     for obj in sorted(members):
         cls = truth.classes.get(obj, "unknown")
+        cls = rename.get(cls, cls)
         if cls in options.skip_classes or (obj in truth.support
                                            and not options.support_examples):
             continue
@@ -157,9 +227,12 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
     cloud = read_cloud(path)
     truth = scene_truth(cloud, path)
     start = time.perf_counter()
-    planes = segment_planes(cloud, options.segmentation, scene=number).planes
+    if options.planes == "oracle":
+        planes = oracle_planes(cloud, path, options.segmentation.min_region_size, number)
+    else:
+        planes = segment_planes(cloud, options.segmentation, scene=number).planes
     middle = time.perf_counter()
-    facts = describe(planes, options.description)
+    facts = describe(planes, options.description, cloud.pose)
     end = time.perf_counter()
     return planes, facts, truth, (1000 * (middle - start), 1000 * (end - middle))
 

@@ -43,20 +43,23 @@ class DatabaseClassifier:
     class, both ends; :func:`objcat.shape.classes.fits_upright`); neighbours: how
     many nearest model views the explanation lists; max_points: a candidate is described
     from at most this many of its points (evenly strided; the database's views hold a few
-    thousand, and the voxelised descriptor hardly changes while its cost drops)."""
+    thousand, and the voxelised descriptor hardly changes while its cost drops);
+    upright_fallback: when the upright box fits no class, use the view-independent prior
+    (True) or name nothing (False: the candidate is ``unknown``)."""
 
     name = "shape"
 
     def __init__(self, database: str | Path, k: int = 5, size_prior: bool = True,
                  tolerance: float = 0.15, neighbours: int = 3, max_points: int = 6000,
-                 seed: int = 0, upright: bool = True):
+                 seed: int = 0, upright: bool = True, upright_fallback: bool = False):
         path = Path(database)
         if not path.is_file():
             raise InputError(path, "no such model database")
         with ModelDatabase.open(path) as db:
             config = db.config.resolved()
             self.knn = ShapeClassifier.from_database(db, k=k, size_prior=size_prior,
-                                                     tolerance=tolerance)
+                                                     tolerance=tolerance,
+                                                     upright_fallback=upright_fallback)
         self.database = path
         self.descriptor = config.descriptor
         self.settings = config.settings
@@ -119,14 +122,20 @@ class RulesClassifier:
         if not paths:
             raise InputError("rules", "no rules file given")
         self.theories: dict[str, Theory] = {}
+        self.helpers: list[Theory] = []    # invented predicates a class's rules call
         sources = {}
-        for path in paths:
-            for theory in read_theory(path):
-                if theory.target[0] in self.theories:
-                    raise InputError(path, f"a second theory for class {theory.target[0]!r}")
-                self.theories[theory.target[0]] = theory
-                sources[theory.target[0]] = path
-        heads = {t.target for t in self.theories.values()}
+        read = [(path, theory) for path in paths for theory in read_theory(path)]
+        called = {indicator(lit) for _, t in read for r in t.rules for lit in r.body
+                  if isinstance(lit, Struct | str) and not isinstance(lit, int | float)}
+        for path, theory in read:
+            if theory.target[1] != 1 and theory.target in called:
+                self.helpers.append(theory)
+                continue
+            if theory.target[0] in self.theories:
+                raise InputError(path, f"a second theory for class {theory.target[0]!r}")
+            self.theories[theory.target[0]] = theory
+            sources[theory.target[0]] = path
+        heads = {t.target for t in self.theories.values()} | {t.target for t in self.helpers}
         for cls, theory in self.theories.items():
             check_theory(theory, sources[cls], heads)
         self.rules = paths
@@ -159,9 +168,9 @@ class RulesClassifier:
             kb = KnowledgeBase()
             for key in ARITY.items():
                 kb.declare(key)  # a predicate without facts in this frame fails, no error
-            for fact in describe_planes(planes, self.description):
+            for fact in describe_planes(planes, self.description, cloud.pose):
                 kb.add_fact(Struct(fact.pred, fact.args) if fact.args else fact.pred)
-            for theory in self.theories.values():  # one class's rules may use another's
+            for theory in [*self.theories.values(), *self.helpers]:  # rules may use others'
                 theory.add_to(kb)
             self._frame = (cloud, kb, planes)
         return self._frame[1], self._frame[2]

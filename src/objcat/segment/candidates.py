@@ -3,15 +3,18 @@
 The pass: find a support plane; cluster the points above it; keep the clusters inside
 its convex hull (region prior) that touch it (supported filter). Then the second pass:
 a cluster that itself contains a large plane parallel to the support (a table standing on
-the floor, a counter) turns that plane into a new support plane, and the pass repeats on
-the cluster's points above it. Each candidate remembers its support plane, whose frame
-also orients the candidate's bounding box (up = the plane normal).
+the floor, a counter) turns that plane into a new support plane; the objects lying wholly
+above it are the next pass's clusters, and the rest (the table itself) stays a candidate.
+With the ``patches`` segmenter every other cluster is split into objects by surface-patch
+grouping (:mod:`objcat.segment.patches`: stacked and touching objects part, an occluded
+object's pieces join). Each candidate remembers its support plane, whose frame also
+orients the candidate's bounding box (up = the plane normal).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -27,6 +30,8 @@ from objcat.segment.clusters import (
     points_in_polygon,
 )
 from objcat.segment.filters import box_filter_mask
+from objcat.segment.params import KINECT_PARAMS, SegmentationParams
+from objcat.segment.patches import PatchGrouper, join_occluded
 from objcat.segment.support import (
     RobotGeometry,
     detect_support,
@@ -107,6 +112,9 @@ class Candidate:
     hidden_foot: fraction of its bottom edge hidden behind nearer points (organized
               clouds; 0 otherwise): an occluded object may float and still stand.
     hull_gap: distance of its projected centroid from the plane's hull (0 inside).
+    cluster_gap: height above the plane of the lowest point of the Euclidean cluster it
+              was split from (patches segmenter; None when not split): a box standing
+              on another box touches its support through the one below.
     """
 
     indices: np.ndarray
@@ -116,6 +124,7 @@ class Candidate:
     gap: float
     hidden_foot: float = 0.0
     hull_gap: float = 0.0
+    cluster_gap: float | None = None
 
 
 @dataclass(frozen=True)
@@ -126,6 +135,9 @@ class Extraction:
     candidates: list[Candidate]
     rejected: list[tuple[Candidate, str]] = field(default_factory=list)
     timings_ms: dict[str, float] = field(default_factory=dict)
+
+
+SEGMENTERS = ("clusters", "patches")
 
 
 class CandidateExtractor:
@@ -159,6 +171,12 @@ class CandidateExtractor:
     min_support_area: second pass: smallest hull area of a further support plane (m^2).
     passes:           how many levels of support planes (1 = no second pass).
     filter_reach, filter_neighbours: the box outlier filter (None reach = no filter).
+    segmenter:        ``clusters``: the paper's Euclidean clusters are the objects;
+                      ``patches``: each cluster is split further into groups of convexly
+                      joined surface patches (:mod:`objcat.segment.patches`; organized
+                      clouds only, an unorganized cloud keeps its clusters).
+    grouper:          the :class:`PatchGrouper` (default parameters when None).
+    segmentation:     plane segmentation parameters of the patches (Kinect preset).
     seed:             RANSAC seed.
     """
 
@@ -166,12 +184,17 @@ class CandidateExtractor:
                  max_height: float = 2.0, max_range: float = 4.0, min_points: int = 200,
                  min_inside: float = 0.5, hull_margin: float = 0.01,
                  max_gap: float = 0.05, min_hidden_foot: float | None = 0.5,
-                 max_extent: float = 1.5, rehome_reach: float = 0.15,
+                 max_extent: float = 2.0, rehome_reach: float = 0.15,
                  plane_threshold: float = 0.01, depth_noise: float = 0.003,
                  iterations: int = 300, max_angle: float = 60.0,
                  parallel_angle: float = 10.0, min_support_area: float = 0.1,
                  passes: int = 2, filter_reach: float | None = 2.0,
-                 filter_neighbours: int = 4, seed: int = 0):
+                 filter_neighbours: int = 4, segmenter: str = "patches",
+                 grouper: PatchGrouper | None = None,
+                 segmentation: SegmentationParams | None = None, seed: int = 0):
+        if segmenter not in SEGMENTERS:
+            raise InputError("segmenter", f"must be one of {', '.join(SEGMENTERS)}, "
+                                          f"got {segmenter!r}")
         for name in ("tolerance", "min_height", "max_height", "max_range", "max_gap",
                      "max_extent", "plane_threshold", "iterations", "max_angle",
                      "parallel_angle", "min_support_area", "passes"):
@@ -196,6 +219,9 @@ class CandidateExtractor:
         self.passes = passes
         self.filter_reach = filter_reach
         self.filter_neighbours = filter_neighbours
+        self.segmenter = segmenter
+        self.grouper = grouper
+        self.segmentation = segmentation
         self.seed = seed
 
     # ------------------------------------------------------------------ public
@@ -221,6 +247,11 @@ class CandidateExtractor:
         grid = cloud.points if cloud.is_organized else None
         points = cloud.flat()[index].astype(np.float64)
         if len(points) < self.min_points:
+            ahead = float(np.mean(cloud.flat()[cloud.valid.reshape(-1)][:, 2] > 0)
+                          ) if cloud.n_valid else 1.0
+            if ahead < 0.5:
+                raise InputError("cloud", "most points have z <= 0: not in the sensor's "
+                                          "optical frame (x right, y down, z forward)")
             raise InputError("cloud", f"only {len(points)} valid points after filtering")
         timings["filter"] = _lap(clock)
 
@@ -240,31 +271,53 @@ class CandidateExtractor:
         timings["support"] += _lap(clock)
 
         near = np.flatnonzero(np.einsum("ij,ij->i", points, points) < self.max_range**2)
-        work = [(main, near, 1)]
         timings["cluster"] = timings["filters"] = timings["second_pass"] = 0.0
-        found: list[tuple[np.ndarray, Plane]] = []
+        clock = time.perf_counter()
+        work = [(main, self._clusters_above(points, near, main), 1)]
+        timings["cluster"] += _lap(clock)
+        found: list[tuple[np.ndarray, Plane, np.ndarray | None]] = []  # (members, plane,
+        #   the cluster it was split from); first the hosts of nested supports
+        loose: list[tuple[np.ndarray, Plane]] = []  # clusters that may hold several objects
         while work:
-            plane, subset, level = work.pop(0)
+            plane, clusters, level = work.pop(0)
             clock = time.perf_counter()
-            clusters = self._clusters_above(points, subset, plane)
-            timings["cluster"] += _lap(clock)
+            hosts: list[tuple[list[np.ndarray], Plane]] = []
+            rest: list[np.ndarray] = []
             for members in clusters:
-                clock = time.perf_counter()
                 nested = None
                 if level < self.passes:
                     nested = self._nested_support(points, members, index, plane,
                                                   len(supports), scene)
-                timings["second_pass"] += _lap(clock)
                 if nested is not None:
                     supports.append(nested)
-                    work.append((nested, members, level + 1))
+                    host, objects = self._host_and_objects(points, members, nested)
+                    hosts.append(([host], nested))
+                    work.append((nested, objects, level + 1))
                 else:
-                    found.append((members, plane))
+                    rest.append(members)
+            for members in rest:
+                under = next((parts for parts, top in hosts
+                              if self._under(points[members], top)), None)
+                if under is not None:
+                    under.append(members)  # a table's leg, seen apart from its top
+                else:
+                    loose.append((members, plane))
+            found += [(np.concatenate(parts), plane, None) for parts, _ in hosts]
+            timings["second_pass"] += _lap(clock)
         clock = time.perf_counter()
-        for members, plane in found:
+        if self.segmenter == "patches" and grid is not None and loose:
+            found += self._split_by_patches(cloud, index, loose)
+        else:
+            found += [(members, plane, None) for members, plane in loose]
+        timings["patches"] = _lap(clock)
+        clock = time.perf_counter()
+        for members, plane, whole in found:
             pts = points[members]
             support = self._lowest_support(pts, plane, supports)
             cand = self._candidate(pts, index[members], support, grid)
+            if whole is not None and len(whole) > len(members):
+                cand = replace(cand, cluster_gap=float(
+                    (points[whole] @ support.normal + support.offset).min()))
             reason = self._rejection(cand)
             if reason is None:
                 candidates.append(cand)
@@ -286,6 +339,113 @@ class CandidateExtractor:
         starts = np.searchsorted(labels[order], np.arange(count + 1))
         return [above[order[starts[k]:starts[k + 1]]] for k in range(count)]
 
+    def _host_and_objects(self, points: np.ndarray, members: np.ndarray, nested: Plane
+                          ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Split a cluster holding a nested support (a table, a chair seat) into its host
+        and the objects standing on that support.
+
+        Without the support plane's own points the cluster falls apart: the objects on
+        the top lie wholly above it, while every part of the host (legs, a chair's
+        backrest, which joins the rear legs) reaches below its level. A part above the
+        top that touches the parts below is the host's unless it stands mostly over
+        the top (a can by the table's edge touches the edge face). The host keeps
+        the plane, its parts and the small bits above it; it is a candidate of its own,
+        standing on the parent support (the paper: candidates are not modified).
+        """
+        pts = points[members]
+        heights = pts @ nested.normal + nested.offset
+        floor = inlier_tolerance(pts, self.min_height, self.depth_noise)
+        above = np.flatnonzero(heights > floor)
+        below = np.flatnonzero(heights < -floor)
+        objects = []
+        is_host = np.ones(len(members), dtype=bool)
+        # components above the top; one that reaches the host's parts below the top
+        # (a backrest joining the rear legs) belongs to the host, unless it stands
+        # mostly over the top (a can near the table's edge touches the edge face)
+        labels = euclidean_clusters(pts[above], self.tolerance)
+        joined = self._touches(pts[above], labels, pts[below])
+        for k in range(int(labels.max(initial=-1)) + 1):
+            part = above[labels == k]
+            if len(part) < self.min_points:
+                continue
+            if joined[k] and inside_fraction(pts[part], nested.centroid, nested.basis,
+                                             nested.hull, self.hull_margin) < self.min_inside:
+                continue
+            high = heights[part] < self.max_height
+            objects.append(members[part[high]])
+            is_host[part] = False
+        return members[is_host], objects
+
+    def _touches(self, upper: np.ndarray, labels: np.ndarray, lower: np.ndarray
+                 ) -> np.ndarray:
+        """Per label of ``upper``'s components: whether one of its points lies within
+        the clustering tolerance of a point of ``lower``."""
+        count = int(labels.max(initial=-1)) + 1
+        out = np.zeros(count, dtype=bool)
+        if count == 0 or len(lower) == 0:
+            return out
+        joint = euclidean_clusters(np.vstack([upper, lower]), self.tolerance)
+        lower_groups = np.unique(joint[len(upper):])
+        hit = np.isin(joint[:len(upper)], lower_groups)
+        valid = labels >= 0
+        np.logical_or.at(out, labels[valid], hit[valid])
+        return out
+
+    def _under(self, pts: np.ndarray, top: Plane) -> bool:
+        """Whether a cluster lies wholly below a nested support and mostly under its
+        hull: a table's leg, cut off from the top by the top's edge."""
+        heights = pts @ top.normal + top.offset
+        if heights.max() > inlier_tolerance(pts[:1], self.min_height, self.depth_noise)[0]:
+            return False
+        return inside_fraction(pts, top.centroid, top.basis, top.hull, 0.0) >= self.min_inside
+
+    def _split_by_patches(self, cloud: Cloud, index: np.ndarray,
+                          clusters: list[tuple[np.ndarray, Plane]]
+                          ) -> list[tuple[np.ndarray, Plane, np.ndarray]]:
+        """Each cluster split into its objects by patch grouping (organized clouds).
+
+        Planes are segmented only in the clusters' image bounding box (with a margin
+        wider than the normals' stencil): objects cover a small part of a frame.
+        """
+        from objcat.segment.region_growing import plane_labels
+
+        h, w = cloud.shape
+        pixels = np.concatenate([index[members] for members, _ in clusters])
+        rows, cols = np.divmod(pixels, w)
+        margin = 16
+        r0, r1 = max(int(rows.min()) - margin, 0), min(int(rows.max()) + margin + 1, h)
+        c0, c1 = max(int(cols.min()) - margin, 0), min(int(cols.max()) + margin + 1, w)
+        grid = np.ascontiguousarray(cloud.points[r0:r1, c0:c1])
+        cw = c1 - c0
+
+        def local(flat: np.ndarray) -> np.ndarray:
+            r, c = np.divmod(flat, w)
+            return (r - r0) * cw + (c - c0)
+
+        image = np.full(grid.shape[0] * cw, -1, dtype=np.int64)
+        for k, (members, _) in enumerate(clusters):
+            image[local(index[members])] = k
+        planes = plane_labels(Cloud(points=grid), self.segmentation or KINECT_PARAMS)
+        grouper = self.grouper or PatchGrouper()
+        groups = grouper.split(grid, planes, image.reshape(grid.shape[:2])).reshape(-1)
+        parts = []
+        for members, plane in clusters:
+            ids = groups[local(index[members])]
+            order = np.argsort(ids, kind="stable")
+            cuts = np.flatnonzero(np.diff(ids[order])) + 1
+            for part in np.split(members[order], cuts):
+                if len(part) >= self.min_points:
+                    parts.append((np.sort(part), plane, members))
+        out = []
+        for group in join_occluded(grid, planes, [local(index[p[0]]) for p in parts]):
+            if len(group) == 1:
+                out.append(parts[group[0]])
+                continue
+            members = np.sort(np.concatenate([parts[k][0] for k in group]))
+            whole = np.unique(np.concatenate([parts[k][2] for k in group]))
+            out.append((members, parts[group[0]][1], whole))
+        return out
+
     def _nested_support(self, points: np.ndarray, members: np.ndarray, index: np.ndarray,
                         parent: Plane, number: int, scene: int | str) -> Plane | None:
         """A large plane parallel to ``parent`` inside a cluster (a table top), or None."""
@@ -299,6 +459,8 @@ class CandidateExtractor:
         if fit is None or fit.inliers.sum() < 2 * self.min_points:
             return None
         plane = support_plane(pts[fit.inliers], index[members[fit.inliers]], number, scene)
+        if plane.normal @ parent.normal < np.cos(np.radians(self.parallel_angle)):
+            return None  # the refit followed a wall the hypothesis cut through
         return plane if plane.area >= self.min_support_area else None
 
     def _lowest_support(self, pts: np.ndarray, found_on: Plane,
@@ -349,7 +511,8 @@ class CandidateExtractor:
         """Why a cluster is not a candidate (None: it is one)."""
         if not self._over(cand.inside, cand.gap, cand.hull_gap):
             return "outside the support plane's hull"
-        if cand.gap > self.max_gap and (self.min_hidden_foot is None
+        gap = cand.gap if cand.cluster_gap is None else min(cand.gap, cand.cluster_gap)
+        if gap > self.max_gap and (self.min_hidden_foot is None
                                         or cand.hidden_foot < self.min_hidden_foot):
             return "not touching its support plane"
         if cand.box.size.max() > self.max_extent:

@@ -58,9 +58,9 @@ def plane_rows(segmentation: Segmentation) -> list[tuple]:
 def run_segment(args: argparse.Namespace) -> int:
     from objcat.io.atomic import atomic_write_text, check_output
     from objcat.io.clouds import read_cloud
-    from objcat.io.frames import is_stream
     from objcat.segment.region_growing import segment_planes
     from objcat.segment.render import render_segmentation
+    from objcat.sensors.recordings import is_stream
 
     for suffix in (".png", ".json"):  # before the work: a bad --out fails at once
         check_output(args.out / f"{args.file.stem}_planes{suffix}")
@@ -93,9 +93,10 @@ def run_segment(args: argparse.Namespace) -> int:
 def run_segment_stream(args: argparse.Namespace) -> int:
     """Segment every frame of a recording: ``<stem>_planes.jsonl`` (one line per frame:
     its planes without their point indices, and timings), a picture every N frames."""
-    from objcat.io.frames import frames_from_args, stream_frames
+    from objcat.io.frames import stream_frames
     from objcat.segment.region_growing import segment_planes
     from objcat.segment.render import render_segmentation
+    from objcat.sensors.recordings import frames_from_args
 
     frames = frames_from_args(args, args.file)
     params = PRESETS[args.preset]
