@@ -13,6 +13,7 @@ import numpy as np
 from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.console import print_table
+from objcat.errors import seed_argument
 
 KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
 
@@ -20,7 +21,7 @@ KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
 def register(subparsers: argparse._SubParsersAction) -> None:
     demo = subparsers.add_parser("demo", help="run objcat end to end on built-in defaults")
     demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=seed_argument, default=0)
     demo.set_defaults(func=run_demo)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from objcat.console import print_json, print_table
-from objcat.errors import InputError
+from objcat.errors import InputError, seed_argument
 from objcat.ilp.settings import DEFAULT_PRESET, PRESETS, preset
 from objcat.lazy import LazyChoices
 from objcat.parallel import add_execution_arguments, executor_from_args
@@ -31,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                          "%(default)s)")
     cv.add_argument("--noise", type=int, default=0,
                     help="negatives a rule may cover (ALEPH's noise, default 0)")
-    cv.add_argument("--seed", type=int, default=0, help="seed of the fold shuffle")
+    cv.add_argument("--seed", type=seed_argument, default=0, help="seed of the fold shuffle")
     cv.add_argument("--group-by", choices=("none", "scene", "instance"), default="none",
                     help="keep the examples of one scene (or object instance) in one fold")
     cv.add_argument("--intervals", action="store_true",
@@ -56,7 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ex.add_argument("--size", metavar="SIZE", default="small",
                     choices=LazyChoices("objcat.experiments.experiments", "SIZES"),
                     help="%(choices)s (default: %(default)s)")
-    ex.add_argument("--seed", type=int, default=0)
+    ex.add_argument("--seed", type=seed_argument, default=0)
     ex.add_argument("--cache", type=Path, help="dataset cache (default OUT/datasets)")
     ex.add_argument("--mosd", type=Path, help="mOSD learn folder (for the mosd experiment)")
     ex.add_argument("--json", action="store_true", help="print results.json")

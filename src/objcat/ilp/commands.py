@@ -124,7 +124,9 @@ def run_learn(args: argparse.Namespace) -> int:
     from objcat.ilp.learner import induce  # numba: compiled kernels load only to learn
     from objcat.ilp.problem import Problem
     from objcat.ilp.theory import Theory, read_theory
+    from objcat.io.atomic import check_output
 
+    check_output(args.out)  # before the work: a bad --out fails at once
     settings = {**chosen_settings(args), "depth": args.depth, "searchtime": args.searchtime,
                 "intervals": True if args.intervals else None}
     if args.multiclass:

@@ -107,6 +107,10 @@ def preset(name: str) -> Settings:
     return lookup(PRESETS, name, "--preset", "preset")
 
 
+MAX_INT_SETTING = 2**31 - 1
+"""set(nodes, 1e20) and the like: refused rather than overflowing the search's counters."""
+
+
 def coerce_setting(name: str, value, source: str):
     if name in BOOLEAN_SETTINGS:
         if isinstance(value, bool):
@@ -149,6 +153,8 @@ def coerce_setting(name: str, value, source: str):
         value = int(value)
     lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
               "verbosity": 0, "depth": 1, "samplesize": 0}[name]
-    if not isinstance(value, int) or isinstance(value, bool) or value < lowest:
-        raise InputError(source, f"set({name}) must be an integer >= {lowest}, got {value!r}")
+    if not isinstance(value, int) or isinstance(value, bool) or not \
+            lowest <= value <= MAX_INT_SETTING:  # the search counts in 32-bit integers
+        raise InputError(source, f"set({name}) must be an integer from {lowest} to "
+                         f"{MAX_INT_SETTING}, got {value!r}")
     return value

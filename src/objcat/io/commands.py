@@ -177,10 +177,12 @@ def run_view_stream(args: argparse.Namespace) -> int:
 
 def run_view(args: argparse.Namespace) -> int:
     from objcat.camera import Intrinsics
+    from objcat.io.atomic import check_output
     from objcat.io.clouds import read_cloud
     from objcat.io.pictures import save_png
     from objcat.sensors.recordings import is_stream
 
+    check_output(args.out)  # before the work: a bad --out fails at once
     if is_stream(args.file):
         return run_view_stream(args)
     if is_mesh_file(args.file):

@@ -153,15 +153,12 @@ def build_options(args: argparse.Namespace, files: list[Path]):  # noqa: ANN201
 
 
 def run_build(args: argparse.Namespace) -> int:
-    from objcat.relational import aleph
     from objcat.relational.dataset import build_dataset, scene_files, summary
 
     files = scene_files(args.scenes)
     options = build_options(args, files)
     dataset, facts, results = build_dataset(files, args.out, options,
-                                            executor_from_args(args))
-    if args.aleph:
-        aleph.write_aleph(dataset, facts, args.out / "aleph")
+                                            executor_from_args(args), aleph=args.aleph)
     planes = sum(r.planes for r in results)
     _print_summary(summary(dataset), args.json,
                    {"dataset": str(args.out), "scenes": len(results), "planes": planes,
@@ -174,9 +171,11 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
+    from objcat.io.atomic import check_output
     from objcat.relational import aleph
     from objcat.relational.dataset import load_dataset
 
+    check_output(args.out, folder=True)  # before the work: a bad --out fails at once
     dataset, facts = load_dataset(args.dataset)
     if args.scenes is not None:
         check_positive("--scenes", args.scenes)

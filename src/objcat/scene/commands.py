@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from objcat.console import print_json, print_table, progress, to_json
-from objcat.errors import InputError
-from objcat.io.atomic import atomic_write_text
+from objcat.errors import InputError, seed_argument
+from objcat.io.atomic import atomic_write_text, check_output
 from objcat.io.files import read_json
 from objcat.io.frames import add_frame_arguments
 
@@ -64,7 +64,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--min-score", type=float, default=0.5,
                    help="name a candidate only when its (calibrated) score reaches this, "
                         "else 'unknown' (default 0.5: more likely right than wrong)")
-    p.add_argument("--seed", type=int, default=0, help="RANSAC seed")
+    p.add_argument("--seed", type=seed_argument, default=0, help="RANSAC seed")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.add_argument("--png-every", type=int, default=10, metavar="N",
                    help="recordings: an annotated picture every N frames (0: none; "
@@ -211,6 +211,7 @@ def run_scene(args: argparse.Namespace) -> int:
     robot = RobotGeometry.from_json_file(args.robot) if args.robot else None
     if not args.path.exists():
         raise InputError(args.path, "no such file or folder")
+    check_output(args.out, folder=True)
     pipeline = build_pipeline(args)
     args.out.mkdir(parents=True, exist_ok=True)
     if is_stream(args.path):

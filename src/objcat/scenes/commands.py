@@ -7,7 +7,8 @@ import time
 from pathlib import Path
 
 from objcat.console import print_json, print_table, to_json
-from objcat.errors import InputError
+from objcat.errors import InputError, seed_argument
+from objcat.io.atomic import check_output
 from objcat.lazy import LazyChoices
 from objcat.parallel import add_execution_arguments, executor_from_args
 
@@ -22,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sim.add_argument("family", metavar="FAMILY", help="%(choices)s",
                      choices=LazyChoices("objcat.scenes.generate", "CONFIGS"))
     sim.add_argument("--scenes", type=int, default=10, help="number of scenes (default 10)")
-    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--seed", type=seed_argument, default=0)
     sim.add_argument("--sensor", metavar="SENSOR", default="kinect",
                      choices=LazyChoices("objcat.sensors.presets", "SENSORS"),
                      help="%(choices)s (default: %(default)s)")
@@ -102,6 +103,8 @@ def run_simulate(args: argparse.Namespace) -> int:
         raise InputError("--scenes", f"must be >= 1, got {args.scenes}")
     if args.start < 0:
         raise InputError("--start", f"must be >= 0, got {args.start}")
+    # before the work: a bad --out fails at once (a bag is a file, or a ROS 2 folder)
+    check_output(args.out, folder=args.format == "pcd" or not args.out.suffix)
     sensor = get_sensor(args.sensor)
     noise = not args.no_noise
     started = time.perf_counter()

@@ -56,17 +56,19 @@ def plane_rows(segmentation: Segmentation) -> list[tuple]:
 
 
 def run_segment(args: argparse.Namespace) -> int:
-    from objcat.io.atomic import atomic_write_text
+    from objcat.io.atomic import atomic_write_text, check_output
     from objcat.io.clouds import read_cloud
     from objcat.segment.region_growing import segment_planes
     from objcat.segment.render import render_segmentation
     from objcat.sensors.recordings import is_stream
 
+    for suffix in (".png", ".json"):  # before the work: a bad --out fails at once
+        check_output(args.out / f"{args.file.stem}_planes{suffix}")
     if is_stream(args.file):
         return run_segment_stream(args)
     cloud = read_cloud(args.file, intrinsics=args.intrinsics)
     scene = scene_name(args.file) if args.scene is None else (
-        int(args.scene) if str(args.scene).isdigit() else args.scene)
+        int(args.scene) if str(args.scene).isdecimal() else args.scene)
     segmentation = segment_planes(cloud, PRESETS[args.preset], scene=scene)
     stem = args.file.stem
     png = args.out / f"{stem}_planes.png"

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from objcat.console import print_json, print_table
-from objcat.errors import InputError, check_positive
+from objcat.errors import InputError, check_positive, seed_argument
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -29,7 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--descriptor", choices=DESCRIPTORS, default="sh")
     build.add_argument("--sensor", default="kinect",
                        help="sensor whose noise the views get (kinect, xtion, stereo, sr3000)")
-    build.add_argument("--seed", type=int, default=0)
+    build.add_argument("--seed", type=seed_argument, default=0)
     build.add_argument("--per-class", type=int, default=10, metavar="N",
                        help="procedural models per class (default 10)")
     build.add_argument("--class-table", type=Path, default=None, metavar="JSON",
@@ -87,7 +88,7 @@ def run_build(args: argparse.Namespace) -> int:
     from objcat.parallel import executor_from_args
     from objcat.sensors.presets import get_sensor
     from objcat.shape.classes import load_class_table
-    from objcat.shape.database import BuildConfig, ModelDatabase, build
+    from objcat.shape.database import BuildConfig, ModelDatabase, UnreadableModel, build
     from objcat.shape.sources import folder_models, procedural_models
 
     check_positive("--per-class", args.per_class)
@@ -116,10 +117,14 @@ def run_build(args: argparse.Namespace) -> int:
                            ranges=tuple(sorted(args.ranges)))
     config = BuildConfig(descriptor=args.descriptor, sensor=args.sensor, seed=args.seed,
                          views=views)
-    added = 0
+    added, unreadable = 0, []
     with executor_from_args(args) as executor:
-        for _ in build(args.out, entries, table, config, executor):
-            added += 1
+        for model in build(args.out, entries, table, config, executor):
+            if isinstance(model, UnreadableModel):
+                print(f"objcat models: warning: skipped {model.problem}", file=sys.stderr)
+                unreadable.append(model.problem)
+            else:
+                added += 1
     calibration = None
     if not args.no_calibrate:
         from objcat.shape.calibration import fit_database
@@ -132,12 +137,14 @@ def run_build(args: argparse.Namespace) -> int:
             calibration = {"skipped": exc.problem}
     with ModelDatabase.open(args.out) as db:
         summary = {"db": str(args.out), "added_models": added,
-                   "skipped_models": len(entries) - added, "classes": db.summary(),
+                   "skipped_models": len(entries) - added - len(unreadable),
+                   "unreadable_models": unreadable, "classes": db.summary(),
                    "calibration": calibration}
     if args.json:
         print_json(summary)
     else:
-        print(f"{args.out}: added {added} models, {len(entries) - added} already there")
+        print(f"{args.out}: added {added} models, {summary['skipped_models']} already there"
+              + (f", {len(unreadable)} unreadable (skipped)" if unreadable else ""))
         _print_summary(summary["classes"])
         if calibration and "skipped" in calibration:
             print(f"not calibrated ({calibration['skipped']}); scores are raw vote shares")
