@@ -9,12 +9,13 @@ import json
 import numpy as np
 import pytest
 
-from objcat.camera import Intrinsics, fit_intrinsics
+from objcat.camera import fit_intrinsics
 from objcat.cli import main
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io import read_cloud
 from objcat.io.bags import BagFrames, BagWriter, pointcloud2_to_cloud, summarise_bag
+from objcat.io.files import read_intrinsics
 from objcat.io.frames import open_frames
 
 BAG_NAMES = ["frames.bag", "frames_db3", "frames.mcap"]  # ROS 1, ROS 2 sqlite3, ROS 2 mcap
@@ -173,7 +174,7 @@ def test_depth_without_camera_info_asks_for_intrinsics(capsys, tmp_path, mosd_fr
     assert_clear_error(code, err, "d.bag", "no CameraInfo", "--intrinsics")
     camera = fit_intrinsics(cloud.points)
     (tmp_path / "cam.json").write_text(camera.to_json())
-    frames = list(BagFrames(tmp_path / "d.bag", intrinsics=Intrinsics.from_json_file(
+    frames = list(BagFrames(tmp_path / "d.bag", intrinsics=read_intrinsics(
         tmp_path / "cam.json")))
     assert len(frames) == 1 and frames[0].cloud.n_valid == cloud.n_valid
 

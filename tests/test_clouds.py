@@ -13,6 +13,7 @@ from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.clouds import read_cloud, write_cloud
+from objcat.io.files import read_intrinsics
 from objcat.io.ply import FORMATS, encode_ply
 
 CAMERA = Intrinsics(64, 48, 52.5, 52.5, 31.5, 23.5)
@@ -149,7 +150,7 @@ def depth_cloud(seed=0) -> Cloud:
 def test_depth_png_round_trip_with_sidecar(tmp_path):
     cloud = depth_cloud()
     write_cloud(cloud, tmp_path / "frame.png")
-    assert Intrinsics.from_json_file(tmp_path / "frame.json") == CAMERA
+    assert read_intrinsics(tmp_path / "frame.json") == CAMERA
     image = np.asarray(Image.open(tmp_path / "frame.png"))
     assert image.dtype == np.uint16
     expected_mm = np.rint(np.nan_to_num(cloud.points[..., 2]) * 1000)

@@ -190,7 +190,7 @@ def test_describe_takes_description_parameters(mosd_learn, tmp_path, capsys):
     assert angles and angles <= {"0+-45", "90+-45", "180+-45"}
     params.write_text(json.dumps({"angle_tolerance": -1}))
     assert main(["describe", path, "--params", str(params)]) == 2
-    assert "params.json: angle_tolerance: must be > 0" in capsys.readouterr().err
+    assert "params.json: angle_tolerance: must be a finite number > 0" in capsys.readouterr().err
 
 
 def simulated_staircase_scene(out):

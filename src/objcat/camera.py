@@ -72,13 +72,6 @@ class Intrinsics:
         return json.dumps(asdict(self), indent=2)
 
     @classmethod
-    def from_json_file(cls, path: str | Path) -> Intrinsics:
-        """Read ``{"width", "height", "fx", "fy", "cx", "cy"}`` from a JSON file."""
-        from objcat.io.files import read_json  # io sits above sensors
-
-        return cls.from_dict(read_json(path), path)
-
-    @classmethod
     def from_dict(cls, data: object, source: str | Path = "intrinsics") -> Intrinsics:
         """The camera of a JSON object; errors name ``source`` (the file it came from)."""
         try:

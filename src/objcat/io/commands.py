@@ -11,6 +11,7 @@ import numpy as np
 
 from objcat.console import print_json, print_table
 from objcat.errors import InputError
+from objcat.io.files import read_intrinsics
 from objcat.io.frames import add_frame_arguments
 from objcat.io.pictures import MODES
 
@@ -176,7 +177,6 @@ def run_view_stream(args: argparse.Namespace) -> int:
 
 
 def run_view(args: argparse.Namespace) -> int:
-    from objcat.camera import Intrinsics
     from objcat.io.atomic import check_output
     from objcat.io.clouds import read_cloud
     from objcat.io.pictures import save_png
@@ -189,7 +189,7 @@ def run_view(args: argparse.Namespace) -> int:
         raise InputError(args.file, "is a mesh; objcat view draws point clouds and depth images")
     cloud = read_cloud(args.file, intrinsics=args.intrinsics)
     if args.intrinsics is not None and not cloud.is_organized:
-        cloud = cloud.with_(intrinsics=Intrinsics.from_json_file(args.intrinsics))
+        cloud = cloud.with_(intrinsics=read_intrinsics(args.intrinsics))
     picture = picture_of(cloud, tuple(args.mode) if args.mode else None, args.file)
     save_png(picture, args.out)
     print(f"wrote {args.out} ({picture.shape[1]} x {picture.shape[0]})")

@@ -18,7 +18,7 @@ from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_bytes, atomic_write_text
-from objcat.io.files import check_readable, sidecar_path
+from objcat.io.files import check_readable, read_intrinsics, sidecar_path
 
 MM_PER_M = 1000.0
 MAX_DEPTH_M = 65535 / MM_PER_M
@@ -30,12 +30,12 @@ def resolve_intrinsics(path: str | os.PathLike[str],
     if isinstance(intrinsics, Intrinsics):
         return intrinsics
     if intrinsics is not None:
-        return Intrinsics.from_json_file(intrinsics)
+        return read_intrinsics(intrinsics)
     sidecar = sidecar_path(path)
     if not sidecar.exists():
         raise InputError(path, f"depth image needs intrinsics: no {sidecar.name} beside it "
                          "and none given (--intrinsics FILE.json)")
-    return Intrinsics.from_json_file(sidecar)
+    return read_intrinsics(sidecar)
 
 
 def read_depth_png(path: str | os.PathLike[str],

@@ -13,6 +13,7 @@ import os
 import stat
 from pathlib import Path
 
+from objcat.camera import Intrinsics
 from objcat.errors import InputError
 
 
@@ -75,3 +76,8 @@ def read_json(path: str | os.PathLike[str]) -> object:
                          f"{exc.msg})") from None
     except RecursionError:
         raise InputError(path, "not valid JSON (nested too deeply)") from None
+
+
+def read_intrinsics(path: str | os.PathLike[str]) -> Intrinsics:
+    """The camera of a ``{"width", "height", "fx", "fy", "cx", "cy"}`` JSON file."""
+    return Intrinsics.from_dict(read_json(path), path)

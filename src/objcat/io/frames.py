@@ -19,6 +19,7 @@ from pathlib import Path
 from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
+from objcat.io.files import read_intrinsics
 
 CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
 
@@ -83,7 +84,7 @@ def open_frames(path: str | os.PathLike[str], topic: str | None = None, every: i
     if every < 1:
         raise InputError("--every", f"must be >= 1, got {every}")
     if is_bag(path):
-        camera = Intrinsics.from_json_file(intrinsics) if intrinsics is not None and \
+        camera = read_intrinsics(intrinsics) if intrinsics is not None and \
             not isinstance(intrinsics, Intrinsics) else intrinsics
         return BagFrames(path, topic, every, start, end, camera, colour_topic)
     if topic is not None:

@@ -26,6 +26,7 @@ import numpy as np
 from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
+from objcat.io.files import read_intrinsics
 
 TUM_DEPTH_SCALE = 5000.0
 TUM_ASSOCIATION_S = 0.02
@@ -112,9 +113,9 @@ def folder_camera(folder: Path, intrinsics: Intrinsics | str | os.PathLike[str] 
     if isinstance(intrinsics, Intrinsics):
         return intrinsics
     if intrinsics is not None:
-        return Intrinsics.from_json_file(intrinsics)
+        return read_intrinsics(intrinsics)
     if (folder / "intrinsics.json").is_file():
-        return Intrinsics.from_json_file(folder / "intrinsics.json")
+        return read_intrinsics(folder / "intrinsics.json")
     if default is None:
         raise InputError(folder, "depth frames need intrinsics: no intrinsics.json in the "
                          "folder and none given (--intrinsics FILE.json)")

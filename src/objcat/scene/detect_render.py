@@ -5,7 +5,6 @@ fired, drawn on the camera image (shaded depth where the cloud has no colours)."
 from __future__ import annotations
 
 import numpy as np
-from PIL import Image, ImageDraw
 from scipy import ndimage
 
 from objcat.cloud import Cloud
@@ -14,10 +13,10 @@ from objcat.scene.render import (
     CLASS_COLOURS,
     SUPPORT_TINTS,
     _background,
-    _font,
     _mask,
     _outline,
     _pixel_grid,
+    draw_labels,
 )
 
 
@@ -47,18 +46,4 @@ def render_detections(cloud: Cloud, result: PlaneDetections, classes: list[str] 
         if len(rows):
             labels.append((f"{det.cls} {det.score:.2f} (rule {det.rule['rule']})", colour,
                            int(cols.min()), int(rows.min())))
-    picture = Image.fromarray(image)
-    draw = ImageDraw.Draw(picture)
-    font = _font(max(11, shape[0] // 36))
-    placed: list[tuple[int, int, int, int]] = []
-    for text, colour, x, y in labels:
-        left, top, right, bottom = draw.textbbox((0, 0), text, font=font)
-        w, h = right - left + 6, bottom - top + 5
-        x0, y0 = min(x, shape[1] - w), max(0, y - h - 1)
-        while any(x0 < bx + bw and bx < x0 + w and y0 < by + bh and by < y0 + h
-                  for bx, by, bw, bh in placed) and y0 + h < shape[0]:
-            y0 += h  # below the labels already drawn, so none hides another
-        placed.append((x0, y0, w, h))
-        draw.rectangle([x0, y0, x0 + w, y0 + h], fill=(0, 0, 0))
-        draw.text((x0 + 3 - left, y0 + 2 - top), text, fill=colour, font=font)
-    return np.asarray(picture)
+    return draw_labels(image, labels)

@@ -104,19 +104,27 @@ def render_scene(cloud: Cloud, result: SceneResult, tint: float = 0.4) -> np.nda
         image[_outline(mask, 2)] = colour
         rows, cols = np.nonzero(mask)
         if len(rows):
-            boxes.append((det, colour, int(cols.min()), int(rows.min())))
+            boxes.append((f"{det.label} {det.score:.2f}", colour, int(cols.min()),
+                          int(rows.min())))
+    return draw_labels(image, boxes)
+
+
+def draw_labels(image: np.ndarray, labels: list[tuple[str, tuple[int, int, int], int, int]]
+                ) -> np.ndarray:
+    """``image`` with each ``(text, colour, x, y)`` label drawn above its object's top-left
+    corner on a black box, moved down past the labels already drawn so none hides another."""
+    shape = image.shape[:2]
     picture = Image.fromarray(image)
     draw = ImageDraw.Draw(picture)
     font = _font(max(11, shape[0] // 36))
     placed: list[tuple[int, int, int, int]] = []
-    for det, colour, x, y in boxes:
-        text = f"{det.label} {det.score:.2f}"
+    for text, colour, x, y in labels:
         left, top, right, bottom = draw.textbbox((0, 0), text, font=font)
         w, h = right - left + 6, bottom - top + 5
         x0, y0 = min(x, shape[1] - w), max(0, y - h - 1)
         while any(x0 < bx + bw and bx < x0 + w and y0 < by + bh and by < y0 + h
                   for bx, by, bw, bh in placed) and y0 + h < shape[0]:
-            y0 += h  # below the labels already drawn, so none hides another
+            y0 += h
         placed.append((x0, y0, w, h))
         draw.rectangle([x0, y0, x0 + w, y0 + h], fill=(0, 0, 0))
         draw.text((x0 + 3 - left, y0 + 2 - top), text, fill=colour, font=font)
