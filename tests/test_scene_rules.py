@@ -161,3 +161,21 @@ def test_mosd_theories_are_alephs(learned):
         "cylindric(A) :- member(B,A), member(C,A), angle(B,C,'30+-15'), dr_xy(B,C,connected)."]
     scored_first = induce(dataset_problem(dataset, "cylindric", search="heuristic"))
     assert [r.clause for r in scored_first.rules] != clauses["cylindric"]
+
+
+def test_a_theorys_ground_facts_never_name_a_new_scans_planes(tmp_path, mosd_learn):
+    """A theory keeps the single positives no clause generalised as ground facts of a
+    training scene's planes (``box([pl00_1,pl00_3]).``); a new scan's planes get ids of
+    their own (``plscan_<k>``), so those facts cannot fire on it."""
+    from objcat.segment.candidates import CandidateExtractor
+
+    rules = tmp_path / "box.pl"
+    rules.write_text("box([pl00_1,pl00_3]).\nbox([pl00_2,pl00_4,pl00_5]).\n")
+    cloud = read_cloud(mosd_learn / "learn6.pcd")
+    classifier = RulesClassifier(rules)
+    candidates = CandidateExtractor(tolerance=0.04).extract(cloud).candidates
+    verdicts = [classifier.classify(cloud, c) for c in candidates]
+    assert len(verdicts) == 2
+    for verdict in verdicts:
+        assert verdict.scores == {"box": 0.0}
+        assert all(p.startswith("plscan_") for p in verdict.explanation["planes"])

@@ -35,6 +35,11 @@ from objcat.shape.database import ModelDatabase
 from objcat.shape.descriptors import describe
 from objcat.shape.knn import ShapeClassifier
 
+SCAN = "scan"
+"""Plane ids of a new scan are ``plscan_<k>``: never an id of a training scene
+(``pl<number>_<k>``), so a theory's ground facts (``staircase([pl05_3]).``, the single
+positives no clause generalised) cannot name a plane of the scan."""
+
 
 class DatabaseClassifier:
     """kNN over a model database. k: voting neighbours; size_prior / tolerance: the
@@ -164,7 +169,7 @@ class RulesClassifier:
         """The frame's planes and their facts as a knowledge base (computed once per
         frame: the pipeline asks for every candidate of the same cloud in turn)."""
         if self._frame is None or self._frame[0] is not cloud:
-            planes = segment_planes(cloud, self.segmentation).planes
+            planes = segment_planes(cloud, self.segmentation, scene=SCAN).planes
             kb = KnowledgeBase()
             for key in ARITY.items():
                 kb.declare(key)  # a predicate without facts in this frame fails, no error

@@ -20,7 +20,7 @@ from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.geometry.plane import Plane
 from objcat.relational.describe import describe
-from objcat.scene.classify import RulesClassifier
+from objcat.scene.classify import SCAN, RulesClassifier
 from objcat.scene.plane_sets import PlaneSet, PlaneSetParams, plane_set_candidates, up_in_sensor
 from objcat.scene.rule_scores import (
     Verdict,
@@ -30,11 +30,6 @@ from objcat.scene.rule_scores import (
 )
 from objcat.segment import segment_planes
 from objcat.segment.candidates import OrientedBox, support_box
-
-SCAN = "scan"
-"""Plane ids of a new scan are ``plscan_<k>``: never an id of a training scene
-(``pl<number>_<k>``), so a theory's ground facts (``staircase([pl05_3]).``, the single
-positives no clause generalised) cannot name a plane of the scan."""
 
 
 @dataclass(frozen=True)
