@@ -13,13 +13,17 @@ from __future__ import annotations
 from pathlib import Path
 
 DEMO_CLASSES = ("staircase", "step", "wall", "box")
+FRESH_TRIES = 5
+"""Fresh scans simulated at most, to find one that shows two objects or more."""
+MIN_VISIBLE = 1000
+"""Points an object needs in the scan to count as in view."""
 
 
 def detect_demo(out: str | Path, seed: int = 0, scenes: int = 12) -> tuple[Path, list[tuple]]:
     """Learn, detect and draw; returns the picture's path and one row per detection
     (class, score, planes, rule)."""
     from objcat.console import to_json
-    from objcat.experiments.data import SimulationSpec, simulate_to, simulated_dataset
+    from objcat.experiments.data import SimulationSpec, simulated_dataset
     from objcat.experiments.problems import LEARN_SETTINGS
     from objcat.ilp import induce
     from objcat.io import read_cloud
@@ -42,9 +46,9 @@ def detect_demo(out: str | Path, seed: int = 0, scenes: int = 12) -> tuple[Path,
         theory = induce(dataset_problem(dataset.folder, cls, **LEARN_SETTINGS))
         theory.write(out / f"{cls}.pl")
         rules.append(out / f"{cls}.pl")
-    fresh = simulate_to(0, SimulationSpec(scenes=1, seed=seed + 1000,
-                                          floor_classes=DEMO_CLASSES, objects=(3, 4)),
-                        out / "fresh")
+    fresh = fresh_scan(SimulationSpec(scenes=FRESH_TRIES, seed=seed + 1000,
+                                      floor_classes=DEMO_CLASSES, objects=(3, 4)),
+                       out / "fresh")
     detector = PlaneSetDetector(RulesClassifier.from_dataset(rules, dataset.folder))
     cloud = read_cloud(fresh)
     result = detector.detect(cloud, camera_pose(fresh))
@@ -54,3 +58,17 @@ def detect_demo(out: str | Path, seed: int = 0, scenes: int = 12) -> tuple[Path,
     rows = [(d.cls, round(d.score, 2), " ".join(d.plane_ids), d.rule["clause"])
             for d in result.detections]
     return picture, rows
+
+
+def fresh_scan(spec, folder: Path) -> Path:
+    """The first scan of ``spec`` with at least two objects in view (a mast camera often
+    sees a single wall), else its last: the demo should show recognition, not a wall."""
+    from objcat.experiments.data import simulate_to
+    from objcat.scenes.record import read_record
+
+    for index in range(spec.scenes):
+        scan = simulate_to(index, spec, folder)
+        record = read_record(scan.with_suffix(".json"))
+        if sum(o.get("points", 0) >= MIN_VISIBLE for o in record["objects"]) >= 2:
+            break
+    return scan
