@@ -96,7 +96,7 @@ def open_frames(path: str | os.PathLike[str], topic: str | None = None, every: i
     if not path.exists():
         raise InputError(path, "no such file or folder")
     if path.is_dir():
-        files = sorted(p for p in path.iterdir() if p.suffix.lower() in CLOUD_SUFFIXES)
+        files = cloud_files(path)
         if not files:
             raise InputError(path, "folder holds no cloud files (.pcd, .npz, .ply), no bag "
                              "and no RGB-D frames (depth.txt or depth/)")
@@ -121,6 +121,22 @@ def add_frame_arguments(parser: argparse.ArgumentParser, intrinsics: bool = True
     if intrinsics:
         group.add_argument("--intrinsics", type=Path,
                            help="camera JSON for depth images without CameraInfo")
+
+
+def cloud_files(folder: Path) -> list[Path]:
+    """The cloud files of a folder (by suffix), sorted: the frames of a folder of scans."""
+    return sorted(p for p in Path(folder).iterdir() if p.suffix.lower() in CLOUD_SUFFIXES)
+
+
+def print_stream_summary(summary: dict, as_json: bool) -> None:
+    """What a streaming command prints at the end: the summary as JSON, or one line."""
+    from objcat.console import print_json
+
+    if as_json:
+        print_json(summary)
+    else:
+        print(f"{summary['frames']} frames in {summary['seconds']} s "
+              f"({summary['frames_per_second']} frames/s); wrote {summary['jsonl']}")
 
 
 def stream_frames(frames, handle, jsonl: Path, desc: str, png_every: int = 0,

@@ -25,7 +25,6 @@ if TYPE_CHECKING:
     from objcat.scene.pipeline import CandidateClassifier, ScenePipeline, SceneResult
     from objcat.segment.support import RobotGeometry
 
-CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -166,7 +165,7 @@ def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
     """A recording frame by frame: ``detections.jsonl`` (timestamp and detections per
     frame) and ``<frame>.png`` every ``--png-every`` frames; the robot is ``--robot``, else
     the frame's tf pose, else found from the floor."""
-    from objcat.io.frames import stream_frames
+    from objcat.io.frames import print_stream_summary, stream_frames
     from objcat.scene.render import render_scene, save_png
     from objcat.segment.support import RobotGeometry
     from objcat.sensors.recordings import frames_from_args
@@ -187,15 +186,12 @@ def run_scene_stream(args: argparse.Namespace, pipeline: ScenePipeline,
 
     summary = stream_frames(frames, handle, args.out / "detections.jsonl", "scene",
                             args.png_every, draw)
-    if args.json:
-        print_json(summary)
-    else:
-        print(f"{summary['frames']} frames in {summary['seconds']} s "
-              f"({summary['frames_per_second']} frames/s); wrote {summary['jsonl']}")
+    print_stream_summary(summary, args.json)
     return 0
 
 
 def run_scene(args: argparse.Namespace) -> int:
+    from objcat.io.frames import cloud_files
     from objcat.scene.evaluate import (
         classification_table,
         evaluate_frame,
@@ -229,7 +225,7 @@ def run_scene(args: argparse.Namespace) -> int:
                   f"{result.timings_ms['total']:.0f} ms; wrote {args.out / args.path.stem}"
                   ".json and .png")
         return 0
-    files = sorted(p for p in args.path.iterdir() if p.suffix.lower() in CLOUD_SUFFIXES)
+    files = cloud_files(args.path)
     if not files:
         raise InputError(args.path, "folder holds no cloud files (.pcd, .npz, .ply)")
     frames, times, detections, unsupported = [], [], 0, []

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-CLOUD_SUFFIXES = (".pcd", ".npz", ".ply")
 PAPER_CLASS_MAP = {"pitch_ramp": "ramp", "roll_ramp": "ramp"}
 
 
@@ -122,6 +121,7 @@ def run_detect(args: argparse.Namespace) -> int:
     from objcat.console import print_json, print_table, progress, to_json
     from objcat.errors import InputError
     from objcat.io.atomic import atomic_write_text
+    from objcat.io.frames import cloud_files
     from objcat.scene.classify import RulesClassifier
     from objcat.scene.detect import PlaneSetDetector
     from objcat.scene.detect_eval import class_table, confusion, plot_confusion
@@ -149,7 +149,7 @@ def run_detect(args: argparse.Namespace) -> int:
               f"{result.timings_ms['total']:.0f} ms; wrote {args.out / args.path.stem}"
               ".json and .png")
         return 0
-    files = sorted(p for p in args.path.iterdir() if p.suffix.lower() in CLOUD_SUFFIXES)
+    files = cloud_files(args.path)
     if not files:
         raise InputError(args.path, "folder holds no cloud files (.pcd, .npz, .ply)")
     matches, after, detections = [], [], 0

@@ -93,7 +93,7 @@ def run_segment(args: argparse.Namespace) -> int:
 def run_segment_stream(args: argparse.Namespace) -> int:
     """Segment every frame of a recording: ``<stem>_planes.jsonl`` (one line per frame:
     its planes without their point indices, and timings), a picture every N frames."""
-    from objcat.io.frames import stream_frames
+    from objcat.io.frames import print_stream_summary, stream_frames
     from objcat.segment.region_growing import segment_planes
     from objcat.segment.render import render_segmentation
     from objcat.sensors.recordings import frames_from_args
@@ -120,9 +120,5 @@ def run_segment_stream(args: argparse.Namespace) -> int:
 
     summary = stream_frames(frames, handle, args.out / f"{stem}_planes.jsonl", "segment",
                             args.png_every, draw)
-    if args.json:
-        print_json(summary)
-    else:
-        print(f"{summary['frames']} frames in {summary['seconds']} s "
-              f"({summary['frames_per_second']} frames/s); wrote {summary['jsonl']}")
+    print_stream_summary(summary, args.json)
     return 0
