@@ -26,7 +26,6 @@ if TYPE_CHECKING:
     from objcat.segment.support import RobotGeometry
 
 
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "scene", help="find support planes and classify the objects standing on them",
