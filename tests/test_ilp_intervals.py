@@ -67,3 +67,27 @@ def test_interval_theories_cover_what_swi_proves(learned, tmp_path):
         assert run(text, tmp_path)[0] == ours, cls
         checked += 1
     assert checked
+
+
+def test_widening_crosses_empty_bins_to_half_way_to_a_negative():
+    """Positives at 3, 3.5 and 5, negatives at 1 and 6: the score-driven steps stop at
+    3.5 (bin 4 holds no positive), the generalisation then takes 5 and grows half-way
+    over the empty bins towards each negative (5.5 up; 2.5, 2 down, not 1.5)."""
+    from objcat.ilp.learner import widen_bins
+    from objcat.ilp.settings import Settings
+
+    kb = KnowledgeBase()
+    centres = ["1", "1.5", "2", "2.5", "3", "3.5", "4", "4.5", "5", "5.5", "6"]
+    for c in centres:
+        kb.add_fact(Struct("ratio", (f"p{c}", f"{c}+-0.25")))
+    sets = {"3": True, "3.5": True, "5": True, "1": False, "6": False}
+    examples = kb.intern_examples([Struct("t", (make_list([f"p{c}"]),)) for c in sets])
+    is_pos = np.array(list(sets.values()))
+    s, x = Var("S"), Var("X")
+    body = (Struct("member", (x, s)), Struct("ratio", (x, "3+-0.25")))
+    wide = widen_bins(kb, Struct("t", (s,)), body, examples, is_pos,
+                      Settings().with_("test", minpos=1))
+    [test] = [lit for lit in wide if lit.functor == INTERVAL[0]]
+    assert test.args[1:] == ("2+-0.25", "5.5+-0.25")
+    assert kb.covers(Struct("t", (s,)), wide, examples).tolist() == [True, True, True,
+                                                                     False, False]

@@ -49,7 +49,7 @@ from objcat.ilp import Theory
 from objcat.io.atomic import atomic_write_text
 from objcat.parallel import Executor
 from objcat.relational.dataset import BuildOptions
-from objcat.relational.params import GRIDS, DescriptionParams
+from objcat.relational.params import GRIDS, SIZE_GRID, DescriptionParams
 
 PAPER = {"no noise": (97.61, 96.09, 91.36), "noise 10": (97.25, 91.12, 94.09)}
 """Mean accuracy, precision, recall of the paper's Tables 1 and 2 (real arena data)."""
@@ -471,7 +471,7 @@ class Row:
 
 BEFORE = Row("before (issue 19's starting point)",
              {"camera": "low", "catalogue": "random"},
-             {"frame": "sensor", "top_view": "ours", **GRIDS["30"]})
+             {"frame": "sensor", "top_view": "ours", "size_centres": (), **GRIDS["30"]})
 """The pipeline the decomposition starts from, written out so that the rows stay the
 same when the defaults move."""
 
@@ -488,6 +488,14 @@ DECOMPOSITION = (
     Row("2c + 4: mast, gravity, NIST", _MAST_NIST, {"frame": "gravity"}),
     Row("1 again on 2c + 4 (oracle planes)", _MAST_NIST, {"frame": "gravity"},
         planes="oracle"),
+    Row("2c + 4 + 3 (the defaults before size bins)", _MAST_NIST,
+        {"frame": "gravity", **GRIDS["22.5"]}),
+    Row("1 again on 2c + 4 + 3 (oracle planes)", _MAST_NIST,
+        {"frame": "gravity", **GRIDS["22.5"]}, planes="oracle"),
+    Row("7. size bins on 2c + 4 + 3", _MAST_NIST,
+        {"frame": "gravity", **GRIDS["22.5"], **SIZE_GRID}),
+    Row("1 again on 7 (oracle planes)", _MAST_NIST,
+        {"frame": "gravity", **GRIDS["22.5"], **SIZE_GRID}, planes="oracle"),
 )
 """The rows of docs/experiments.md's decomposition table: each changes one thing against
 BEFORE on the same seed (the mast rows also the frame, which is their question; the last
@@ -507,9 +515,11 @@ def _row_options(row: Row) -> tuple[dict, BuildOptions, dict]:
 def decompose(ctx: Context) -> Outcome:
     """Issue 19's loss decomposition: noise-0 CV of the five classes, one change per row
     against the starting pipeline, then today's defaults; the same scenes and folds."""
-    rows = list(DECOMPOSITION) + [Row("today's defaults (2c + 4 + 3)"),
+    rows = list(DECOMPOSITION) + [Row("today's defaults (2c + 4 + 3 + 7)"),
                                   Row("6. today's defaults, clauselength 8, nodes 5000",
-                                      settings=LEARNER_ROW)]
+                                      settings=LEARNER_ROW),
+                                  Row("8. today's defaults, interval bins",
+                                      settings={"intervals": True})]
     report = Report("Decomposition of the loss against the paper (no noise)")
     table, results = [], {}
     for row in rows:

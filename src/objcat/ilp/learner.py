@@ -349,7 +349,8 @@ def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
                is_pos: np.ndarray, settings: Settings) -> tuple:
     """``--intervals``: widen the clause's bin constants, one bin at a time, to intervals
     of consecutive bins while its score (the search's evalfn) on ``examples`` goes up and
-    it stays acceptable; a widened ``p(B, '2+-0.25')`` is written
+    it stays acceptable, then let each interval grow over the bins that add no negative
+    (:func:`_generalised`); a widened ``p(B, '2+-0.25')`` is written
     ``p(B, R), in_bins(R, '2+-0.25', '3+-0.25')``."""
     spans = {slot: _bins_of(kb, body[slot[0]], slot[1]) for slot in _bin_slots(body)}
     bounds = {slot: (b.index(body[slot[0]].args[slot[1]]),) * 2
@@ -359,10 +360,14 @@ def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
         out = []
         for k, lit in enumerate(body):
             mine = [(j, b) for (kk, j), b in bnds.items() if kk == k and b[0] != b[1]]
+            args = list(lit.args)
+            for (kk, j), (lo, hi) in bnds.items():
+                if kk == k and lo == hi:    # one bin: the constant itself (maybe moved)
+                    args[j] = spans[(k, j)][lo]
             if not mine:
-                out.append(lit)
+                out.append(Struct(lit.functor, tuple(args)))
                 continue
-            args, tests = list(lit.args), []
+            tests = []
             for j, (lo, hi) in mine:
                 var = Var(f"_Bin{k}_{j}")
                 args[j] = var
@@ -370,9 +375,11 @@ def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
             out += [Struct(lit.functor, tuple(args)), *tests]
         return tuple(out)
 
+    def covers(bnds) -> np.ndarray:
+        return kb.covers(head, written(bnds), examples)
+
     def value(bnds) -> float | None:
-        clause = written(bnds)
-        covered = kb.covers(head, clause, examples)
+        covered = covers(bnds)
         p, n = int(np.sum(covered & is_pos)), int(np.sum(covered & ~is_pos))
         return score(settings.evalfn, p, n, 1 + len(body)) if acceptable(settings, p, n) \
             else None
@@ -389,4 +396,44 @@ def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
         if step is None:
             break
         best, bounds = step[0], {**bounds, step[1]: step[2]}
+    if best is None:
+        return written(bounds)
+    for slot in bounds:
+        bounds = {**bounds, slot: _generalised(slot, bounds, spans[slot], covers, is_pos)}
     return written(bounds)
+
+
+def _generalised(slot, bounds: dict, span: list, covers: Callable, is_pos: np.ndarray
+                 ) -> tuple[int, int]:
+    """The interval of ``slot`` grown, on each side, over the bins whose examples hold no
+    negative the clause does not cover already: up to the last bin with a positive, then
+    half-way to the first bin that would add a negative (all the way when none does).
+
+    The score-driven steps stop at the first bin without a positive left to cover, so a
+    rule learned from steps with convex-hull ratios 3-5 and 7 stays at 3-5 and misses a
+    new step at 6; the bins up to the nearest negative are as much evidence for the
+    class as against it, and the middle of that gap is the choice that assumes least
+    (the margin of a threshold between the two classes). A bin constant is one value per
+    plane, so the clause with the interval [lo, hi] covers exactly the examples that one
+    of its single bins covers: the covers of each single bin (the other slots as they
+    are) give every interval's without more proofs."""
+    lo, hi = bounds[slot]
+    single = [covers({**bounds, slot: (b, b)}) for b in range(len(span))]
+    held = np.logical_or.reduce(single[lo:hi + 1])
+    negatives = held & ~is_pos
+
+    def reach(order: range) -> int:
+        last_pos = blocked = None
+        for b in order:
+            if (single[b] & ~is_pos & ~negatives).any():
+                blocked = b
+                break
+            if (single[b] & is_pos).any():
+                last_pos = b
+        start = order.start - order.step
+        inner = last_pos if last_pos is not None else start
+        if blocked is None:
+            return order.stop - order.step if len(order) else start
+        return inner + order.step * ((abs(blocked - inner) - 1 + 1) // 2)
+
+    return reach(range(lo - 1, -1, -1)), reach(range(hi + 1, len(span)))

@@ -39,7 +39,7 @@ from objcat.parallel import Executor
 from objcat.relational.describe import describe
 from objcat.relational.examples import Example, ExampleSet, load_examples, save_examples
 from objcat.relational.facts import FactBase, read_facts
-from objcat.relational.params import GRIDS, DescriptionParams
+from objcat.relational.params import GRIDS, SIZE_GRID, DescriptionParams
 from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
 from objcat.scenes.record import find_record
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, SegmentationParams
@@ -124,11 +124,12 @@ class SceneExamples:
 
 ARENA_RENAME = (("pitch_ramp", "ramp"), ("roll_ramp", "ramp"))
 """The paper's five arena classes: its 'pitch/roll ramp' is one class."""
-ARENA_DESCRIPTION = DescriptionParams(frame="gravity", **GRIDS["22.5"])
+ARENA_DESCRIPTION = DescriptionParams(frame="gravity", **GRIDS["22.5"], **SIZE_GRID)
 """The arena datasets' description: the paper's language and its 22.5 degree bin grid,
 measured in the gravity-aligned frame (on a robot whose sensor pitches 20-60 degrees the
-sensor frame moves every tread and wall across bins; docs/experiments.md, issue 19's
-decomposition)."""
+sensor frame moves every tread and wall across bins), plus ``size/2`` (hull diameter
+bins, ours: a step's tread and a crate's top share every bin of the paper's language);
+docs/experiments.md, issue 19's decomposition."""
 ARENA_OPTIONS = BuildOptions(segmentation=KINECT_FAR_PARAMS, description=ARENA_DESCRIPTION,
                              skip_classes=NOT_A_CLASS + ("clutter",), rename=ARENA_RENAME)
 """How simulated rescue-arena scenes become examples, in ``objcat dataset build`` (which

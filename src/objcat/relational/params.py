@@ -32,6 +32,12 @@ GRIDS = {
 """Bin grids of normals and angles (DescriptionParams changes, each with +-15 degrees):
 ``30``, centres every 30 degrees (ours); ``22.5``, every 22.5 degrees, the grid the
 paper's rules come from (its bins 45, 112, 135 and -135)."""
+SIZE_GRID = {"size_centres": _grid(0.25, 3.0, 0.25), "size_tolerance": 0.125}
+"""(ours) Bins of ``size/2`` for arena objects: convex hull diameters 0.25-3 m every
+0.25 m (+-0.125, no gaps; smaller and larger take the outermost bins). A NIST step's
+tread (1.2 m lane, 0.6-1.2 m deep) and a crate's top (0.25-0.7 m sides) share every
+ratio and normal bin of the paper's language and differ in this one; each class still
+spans several bins (docs/experiments.md, issue 19's decomposition)."""
 TOP_VIEWS = ("ours", "paper")
 FRAMES = ("sensor", "gravity")
 
