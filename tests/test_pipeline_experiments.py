@@ -220,7 +220,7 @@ def test_decomposition_rows_change_one_thing_against_before():
     for row in DECOMPOSITION[1:]:
         row_spec, row_options, _ = _row_options(row)
         changed = {k for k in spec if row_spec[k] != spec[k]}
-        changed |= {f for f in ("frame", "top_view", "theta_centres")
+        changed |= {f for f in ("frame", "top_view", "theta_centres", "size_centres")
                     if getattr(row_options.description, f) != getattr(options.description, f)}
         changed |= {"planes"} if row_options.planes != options.planes else set()
         assert changed, row.name
@@ -228,6 +228,8 @@ def test_decomposition_rows_change_one_thing_against_before():
 
 @pytest.mark.slow
 def test_decompose_small(tmp_path, cache):
+    from objcat.experiments.experiments import DECOMPOSITION
+
     outcome = run_experiment("decompose", tmp_path, "small", seed=0, cache=cache)
-    assert len(outcome.results) == 11
+    assert len(outcome.results) == len(DECOMPOSITION) + 3   # defaults, learner, intervals
     assert "| row |" in (tmp_path / "report.md").read_text()
