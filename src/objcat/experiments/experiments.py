@@ -498,9 +498,10 @@ DECOMPOSITION = (
         {"frame": "gravity", **GRIDS["22.5"], **SIZE_GRID}, planes="oracle"),
 )
 """The rows of docs/experiments.md's decomposition table: each changes one thing against
-BEFORE on the same seed (the mast rows also the frame, which is their question; the last
-two stack the helpful rows); ``decompose`` adds today's defaults and, last, the learner
-settings on them."""
+BEFORE on the same seed (the mast rows also the frame, which is their question; the later
+rows stack the helpful ones, each with its oracle-planes twin: 2c + 4, then the 22.5
+degree grid, then size bins, row 7); ``decompose`` adds today's defaults and, last, the
+learner settings and interval bins on them."""
 LEARNER_ROW = {"clauselength": 8, "nodes": 5000}
 """Row 6: the learner's budget, tried on today's defaults after rows 1-5."""
 
