@@ -546,6 +546,9 @@ def decompose(ctx: Context) -> Outcome:
                 "rules per theory.")
     report.table(table, ["row", "examples", "accuracy", "precision", "recall",
                          "per class P/R/rules"])
+    return Outcome(report, results)
+
+
 def recursion(ctx: Context) -> Outcome:
     """The paper's Metagol experiment (:mod:`objcat.experiments.recursion`)."""
     from objcat.experiments import recursion as rec
