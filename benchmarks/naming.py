@@ -54,6 +54,9 @@ def main() -> None:
     parser.add_argument("--reliability", type=Path, default=None, metavar="PNG",
                         help="write the reliability diagram of the extracted and oracle "
                              "objects' scores")
+    parser.add_argument("--no-stacker", action="store_true",
+                        help="name by the kNN vote even when the database has a scene "
+                             "stacker")
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args()
     if args.cache and args.cache.is_file():
@@ -65,10 +68,10 @@ def main() -> None:
         if args.cache:
             args.cache.parent.mkdir(parents=True, exist_ok=True)
             args.cache.write_bytes(pickle.dumps(samples))
-    classifier = DatabaseClassifier(args.db)
+    classifier = DatabaseClassifier(args.db, stacked=not args.no_stacker)
     labels, scores, best = [], [], []
     for s in samples:
-        verdict = classifier.classify_points(s.points, s.box, s.box)
+        verdict = classifier.classify_points(s.points, s.box, s.box, s.upright)
         top = max(verdict.scores, key=lambda c: (verdict.scores[c], c), default=UNKNOWN)
         score = verdict.scores.get(top, 0.0)
         labels.append(top if score >= args.min_score and score > 0 else UNKNOWN)

@@ -25,10 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from objcat.cloud import Cloud
+from objcat.errors import InputError
 from objcat.geometry.plane import Plane
 from objcat.scene.evaluate import GroundTruth, ground_truth, map_class, overlaps
 from objcat.scene.pipeline import UNKNOWN
-from objcat.segment.candidates import CandidateExtractor, support_box
+from objcat.segment.candidates import CandidateExtractor, OrientedBox, support_box
 
 #: the simulator's chair classes, named ``chair`` at the meta-class level
 CHAIR_META = {"dining_chair": "chair", "office_chair": "chair", "armchair": "chair"}
@@ -39,7 +40,8 @@ class Sample:
     """One object as a classifier sees it. kind: ``extracted`` (the candidate matching a
     ground-truth object), ``oracle`` (its ground-truth points), ``false`` (a candidate
     matching no object); truth: its ground-truth class (``unknown`` for false
-    candidates); box: [length, width, height] on its support plane."""
+    candidates); box: [length, width, height] on its support plane; upright: that box
+    itself (its axes give the support frame the geometric features are measured in)."""
 
     frame: str
     object_id: int
@@ -48,6 +50,7 @@ class Sample:
     points: np.ndarray
     box: np.ndarray
     iou: float
+    upright: OrientedBox | None = None
 
 
 def support_under(points: np.ndarray, supports: Sequence[Plane]) -> Plane | None:
@@ -82,21 +85,22 @@ def frame_samples(cloud: Cloud, truth: GroundTruth, extractor: CandidateExtracto
             matched.add(k)
             cand = found.candidates[k]
             samples.append(Sample(name, oid, cls, "extracted", flat[cand.indices],
-                                  cand.box.size.copy(), float(column[k])))
+                                  cand.box.size.copy(), float(column[k]), cand.box))
         index = np.flatnonzero(ids == oid)
         pts = flat[index]
         pts = pts[np.isfinite(pts).all(axis=1)]
         if len(pts) < 20:
             continue
         plane = support_under(pts, found.supports)
-        box = support_box(pts, plane).size if plane is not None else None
-        if box is None:
+        if plane is None:
             continue
-        samples.append(Sample(name, oid, cls, "oracle", pts, box, 1.0))
+        box = support_box(pts, plane)
+        samples.append(Sample(name, oid, cls, "oracle", pts, box.size, 1.0, box))
     for k, cand in enumerate(found.candidates):
         if k not in matched:
             samples.append(Sample(name, 0, UNKNOWN, "false", flat[cand.indices],
-                                  cand.box.size.copy(), float(iou[k].max()) if len(iou) else 0))
+                                  cand.box.size.copy(), float(iou[k].max()) if len(iou) else 0,
+                                  cand.box))
     return samples
 
 
@@ -168,3 +172,49 @@ def decomposition(samples: Sequence[Sample], labels: Sequence[str],
                     "named_of_objects": r["named"] / max(r["objects"], 1),
                     "oracle_accuracy": r["oracle_named"] / max(r["oracle"], 1)})
     return out
+
+
+def stacker_data(samples: Sequence[Sample], classifier, classes: Sequence[str],
+                 group: str = "") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(features, truth, group) per sample for the scene stacker: a ground-truth class the
+    database does not have is ``unknown`` (the right answer for it), as is a candidate
+    matching no object; groups are ``group/frame`` (a frame's samples stay in one fold).
+    ``classifier``: a :class:`objcat.scene.classify.DatabaseClassifier`."""
+    known = set(classes)
+    x, y, g = [], [], []
+    for s in samples:
+        if s.upright is None:
+            continue
+        x.append(classifier.features(s.points, s.upright))
+        y.append(s.truth if s.truth in known else UNKNOWN)
+        g.append(f"{group}/{s.frame}")
+    return np.array(x), np.array(y), np.array(g)
+
+
+def fit_scene_stacker(database: str | Path, folders: Sequence[str | Path],
+                      extractor: CandidateExtractor | None = None, folds: int = 5,
+                      seed: int = 0,
+                      progress: Callable[[Iterable], Iterable] | None = None):
+    """Fit the scene stacker of ``database`` on the candidates of the labelled frames in
+    ``folders`` (``objcat simulate`` output) and store it in the database's meta table;
+    returns the :class:`objcat.shape.stacking.Stacker` (its ``report``: the out-of-fold
+    reliability of its scores)."""
+    from objcat.scene.classify import DatabaseClassifier
+    from objcat.shape.database import ModelDatabase
+    from objcat.shape.stacking import STACKER_KEY, fit_stacker
+
+    classifier = DatabaseClassifier(database, stacked=False)
+    parts = []
+    for folder in folders:
+        if not Path(folder).is_dir():
+            raise InputError(folder, "no such scene folder")
+        samples = folder_samples(folder, extractor, progress=progress)
+        if not samples:
+            raise InputError(folder, "has no labelled frames (objcat simulate output)")
+        parts.append(stacker_data(samples, classifier, classifier.classes, str(folder)))
+    x, y, g = (np.concatenate([p[i] for p in parts]) for i in range(3))
+    stacker = fit_stacker(x, y, g, classifier.classes, len(classifier.knn.classes_), folds,
+                          seed)
+    with ModelDatabase.open(database) as db:
+        db.set_meta(STACKER_KEY, stacker.dumps())
+    return stacker

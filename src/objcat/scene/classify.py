@@ -28,12 +28,13 @@ from objcat.relational.describe import ARITY
 from objcat.relational.describe import describe as describe_planes
 from objcat.relational.examples import load_examples
 from objcat.relational.params import DescriptionParams
-from objcat.scene.pipeline import ClassScores, candidate_points
+from objcat.scene.pipeline import UNKNOWN, ClassScores, candidate_points
 from objcat.segment import KINECT_PARAMS, SegmentationParams, segment_planes
-from objcat.segment.candidates import Candidate
+from objcat.segment.candidates import Candidate, OrientedBox
 from objcat.shape.database import ModelDatabase
 from objcat.shape.descriptors import describe
 from objcat.shape.knn import ShapeClassifier
+from objcat.shape.stacking import stack_features
 
 SCAN = "scan"
 """Plane ids of a new scan are ``plscan_<k>``: never an id of a training scene
@@ -50,13 +51,17 @@ class DatabaseClassifier:
     from at most this many of its points (evenly strided; the database's views hold a few
     thousand, and the voxelised descriptor hardly changes while its cost drops);
     upright_fallback: when the upright box fits no class, use the view-independent prior
-    (True) or name nothing (False: the candidate is ``unknown``)."""
+    (True) or name nothing (False: the candidate is ``unknown``); stacked: name a
+    candidate that has a box on a support plane with the database's scene stacker
+    (:mod:`objcat.shape.stacking`, fitted by ``objcat models calibrate --scenes``) when
+    it has a current one, instead of the kNN vote."""
 
     name = "shape"
 
     def __init__(self, database: str | Path, k: int = 5, size_prior: bool = True,
                  tolerance: float = 0.15, neighbours: int = 3, max_points: int = 6000,
-                 seed: int = 0, upright: bool = True, upright_fallback: bool = False):
+                 seed: int = 0, upright: bool = True, upright_fallback: bool = False,
+                 stacked: bool = True):
         path = Path(database)
         if not path.is_file():
             raise InputError(path, "no such model database")
@@ -65,6 +70,11 @@ class DatabaseClassifier:
             self.knn = ShapeClassifier.from_database(db, k=k, size_prior=size_prior,
                                                      tolerance=tolerance,
                                                      upright_fallback=upright_fallback)
+            stacker = db.stacker() if stacked else None
+        if stacker is not None and (stacker.views != len(self.knn.classes_)
+                                    or list(stacker.classes) != self.knn.class_names_):
+            stacker = None  # fitted before models were added: stale
+        self.stacker = stacker
         self.database = path
         self.descriptor = config.descriptor
         self.settings = config.settings
@@ -77,12 +87,25 @@ class DatabaseClassifier:
     def classes(self) -> list[str]:
         return list(self.knn.class_names_)
 
-    def classify_points(self, points: np.ndarray, extents: np.ndarray | None,
-                        upright: np.ndarray | None = None) -> ClassScores:
-        """Scores for an (N, 3) point set of one object (sensor frame); ``upright``: its
-        [length, width, height] box on a support plane, when it stands on one."""
+    def describe(self, points: np.ndarray) -> np.ndarray:
+        """The database's descriptor of an (N, 3) point set (at most max_points of it)."""
         points = points[:: max(1, len(points) // self.max_points)]
-        descriptor = describe(points, self.descriptor, self.settings, seed=self.seed)
+        return describe(points, self.descriptor, self.settings, seed=self.seed)
+
+    def features(self, points: np.ndarray, box: OrientedBox) -> np.ndarray:
+        """The scene stacker's features of one candidate (its points, its box on the
+        support plane)."""
+        return stack_features(self.knn, self.describe(points), points, box)
+
+    def classify_points(self, points: np.ndarray, extents: np.ndarray | None,
+                        upright: np.ndarray | None = None,
+                        box: OrientedBox | None = None) -> ClassScores:
+        """Scores for an (N, 3) point set of one object (sensor frame); ``upright``: its
+        [length, width, height] box on a support plane, when it stands on one; ``box``:
+        that box itself (with a stacker, the stacker names the object)."""
+        if self.stacker is not None and box is not None:
+            return self._stacked(points, box)
+        descriptor = self.describe(points)
         result = self.knn.classify(descriptor, extents,
                                    upright=upright if self.upright else None)
         explanation = result.to_dict()
@@ -91,9 +114,27 @@ class DatabaseClassifier:
         explanation.pop("ranking")
         return ClassScores({str(c): float(v) for c, v in result.ranking}, explanation)
 
+    def _stacked(self, points: np.ndarray, box: OrientedBox) -> ClassScores:
+        """The stacker's verdict: the winner's calibrated probability (every class 0 when
+        the winner is ``unknown``), the nearest views and the unknown probability."""
+        descriptor = self.describe(points)
+        label, p, scores = self.stacker.predict(
+            stack_features(self.knn, descriptor, points, box))
+        if label == UNKNOWN:
+            scores = dict.fromkeys(scores, 0.0)
+        index, distance = self.knn.index_.kneighbors(descriptor, self.neighbours)
+        explanation = {"stacked": True, "winner": label, "probability": round(p, 6),
+                       "neighbours": [{"model": str(self.knn.models_[i]),
+                                       "class": str(self.knn.classes_[i]),
+                                       "view": int(self.knn.views_[i]),
+                                       "distance": round(float(d), 6)}
+                                      for i, d in zip(index, distance, strict=True)]}
+        return ClassScores(scores, explanation)
+
     def classify(self, cloud: Cloud, candidate: Candidate) -> ClassScores:
         box = candidate.box.size
-        return self.classify_points(candidate_points(cloud, candidate), box, box)
+        return self.classify_points(candidate_points(cloud, candidate), box, box,
+                                    candidate.box)
 
 
 class RulesClassifier:

@@ -60,6 +60,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     calibrate.add_argument("--k", type=int, default=5)
     calibrate.add_argument("--out", type=Path, default=None, metavar="DIR",
                            help="write reliability.png and calibration.json here")
+    calibrate.add_argument("--scenes", type=Path, nargs="+", default=(), metavar="DIR",
+                           help="also fit the scene stacker (objcat.shape.stacking) on the "
+                                "candidates of these labelled scene folders (objcat "
+                                "simulate output with the database's classes): scores "
+                                "calibrated on scene candidates, an unknown class")
+    calibrate.add_argument("--seed", type=seed_argument, default=0,
+                           help="seed of the stacker's forest and folds")
     calibrate.add_argument("--json", action="store_true")
     calibrate.set_defaults(func=run_calibrate)
 
@@ -166,12 +173,28 @@ def run_calibrate(args: argparse.Namespace) -> int:
                "accuracy": report["raw"]["accuracy"], "calibration": calibration.to_dict(),
                "reliability": {"raw": report["raw"]["bins"],
                                "calibrated": report["calibrated"]["bins"]}}
+    curves = {"views: raw vote share": report["raw"],
+              "views: calibrated (out of fold)": report["calibrated"]}
+    if args.scenes:
+        from objcat.console import progress
+        from objcat.experiments.naming import fit_scene_stacker
+
+        stacker = fit_scene_stacker(args.db, args.scenes, seed=args.seed,
+                                    progress=lambda xs: progress(xs, desc="frames"))
+        scenes = stacker.report
+        summary["stacker"] = {"scenes": [str(p) for p in args.scenes],
+                              "samples": scenes["samples"], "folds": scenes["folds"],
+                              "accuracy": scenes["raw"]["accuracy"],
+                              "ece_raw": scenes["raw"]["ece"],
+                              "ece_calibrated": scenes["calibrated"]["ece"],
+                              "reliability": {"raw": scenes["raw"]["bins"],
+                                              "calibrated": scenes["calibrated"]["bins"]}}
+        curves["scene candidates: stacker, calibrated (out of fold)"] = scenes["calibrated"]
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        plot_reliability({"raw vote share": report["raw"],
-                          "calibrated (out of fold)": report["calibrated"]},
-                         args.out / "reliability.png",
-                         f"{args.db.name}: held-out model views")
+        plot_reliability(curves, args.out / "reliability.png",
+                         f"{args.db.name}: held-out model views"
+                         + (" and scene candidates" if args.scenes else ""))
         from objcat.console import to_json
 
         atomic_write_text(args.out / "calibration.json", to_json(summary, indent=1) + "\n")
@@ -182,6 +205,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
           f"k = {args.k}); accuracy {report['raw']['accuracy']:.3f}")
     print(f"expected calibration error: {report['raw']['ece']:.3f} raw vote share, "
           f"{report['calibrated']['ece']:.3f} calibrated (out of fold)")
+    if "stacker" in summary:
+        st = summary["stacker"]
+        print(f"scene stacker fitted on {st['samples']} candidates of "
+              f"{len(args.scenes)} folder(s); out of fold: accuracy {st['accuracy']:.3f}, "
+              f"ECE {st['ece_raw']:.3f} raw, {st['ece_calibrated']:.3f} calibrated")
     if args.out is not None:
         print(f"wrote {args.out / 'reliability.png'} and {args.out / 'calibration.json'}")
     return 0

@@ -219,6 +219,14 @@ class ModelDatabase:
             raise InputError(self.path, "has a corrupt calibration entry") from None
         return Calibration.from_dict(data, str(self.path))
 
+    def stacker(self):
+        """The scene stacker fitted on simulated scene candidates (``objcat models
+        calibrate --scenes``), or None."""
+        from objcat.shape.stacking import STACKER_KEY, Stacker
+
+        text = self.meta().get(STACKER_KEY)
+        return None if text is None else Stacker.loads(text, str(self.path))
+
     def set_meta(self, key: str, value: str) -> None:
         with self._db:
             self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, value))
