@@ -1,6 +1,7 @@
 """The demo's scene step: a simulated home frame, a model database built from procedural
-models of every class the home scenes hold, calibrated on its held-out views, and the
-scene pipeline's annotated picture of what stands on the floor and tables. A candidate
+models of every class the home scenes hold, calibrated on its held-out views, its scene
+stacker fitted on a few simulated home scenes of another seed, and the scene pipeline's
+annotated picture of what stands on the floor and tables. A candidate
 whose calibrated score is below ``min_score`` is shown as ``unknown`` rather than named
 with a confidence it does not have.
 """
@@ -23,6 +24,9 @@ DEMO_CLASSES = ("armchair", "ball", "bottle", "bowl", "can", "cereal_box", "cup"
                 "dining_chair", "mug", "office_chair", "plate", "table")
 #: the robot distance the demo's models are seen from (objcat models build --ranges)
 DEMO_RANGES = (1.8,)
+#: simulated home scenes (another seed than the demo's frame) the scene stacker is
+#: fitted on (objcat models calibrate --scenes)
+STACKER_SCENES = 8
 
 
 def scene_demo(out: Path, seed: int = 0, per_class: int = 3, scene: int = 1,
@@ -36,6 +40,7 @@ def scene_demo(out: Path, seed: int = 0, per_class: int = 3, scene: int = 1,
 
     out.mkdir(parents=True, exist_ok=True)
     db = out / "demo_models.db"
+    from objcat.experiments.naming import fit_scene_stacker
     from objcat.shape.calibration import fit_database
     from objcat.shape.views import ViewParams
 
@@ -44,6 +49,7 @@ def scene_demo(out: Path, seed: int = 0, per_class: int = 3, scene: int = 1,
                    load_class_table(), BuildConfig(seed=seed, views=views)):
         pass
     fit_database(db)  # needs >= 2 models per class: each is held out in turn
+    fit_scene_stacker(db, [training_scenes(out / "training_scenes", seed + 1)])
     rendering, record = simulate_scene("home", get_sensor("kinect"), seed, scene)
     robot = RobotGeometry.from_pose(np.asarray(record["camera"]["pose"]))
     pipeline = ScenePipeline(classifiers=[DatabaseClassifier(db)], min_score=min_score)
@@ -60,3 +66,19 @@ def scene_demo(out: Path, seed: int = 0, per_class: int = 3, scene: int = 1,
     print(f"{len(result.supports)} support planes (floor and table tops), "
           f"{result.timings_ms['total']:.0f} ms")
     return picture
+
+
+def training_scenes(folder: Path, seed: int, scenes: int = STACKER_SCENES) -> Path:
+    """``scenes`` labelled home frames of ``seed`` in ``folder`` (as ``objcat simulate
+    home`` writes them), for the scene stacker."""
+    from objcat.scenes.generate import simulate_scene
+    from objcat.scenes.record import write_frame
+    from objcat.sensors.presets import get_sensor
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for index in range(scenes):
+        stem = folder / f"scene_{index:04d}"
+        if not stem.with_suffix(".pcd").is_file():
+            rendering, record = simulate_scene("home", get_sensor("kinect"), seed, index)
+            write_frame(stem, rendering.cloud, record)
+    return folder

@@ -178,10 +178,14 @@ class Stacker:
 
 
 def fit_forest(x: np.ndarray, y: np.ndarray, seed: int = 0, trees: int = 200):
+    """200 trees, leaves of at least 2 candidates, classes weighted to balance (a scene
+    holds many more false candidates and tables than mugs): chosen by leave-one-seed-out
+    on simulated home seeds 101, 103, 105, 107 (extracted objects named right 0.84,
+    against 0.80 unweighted and 0.81 for extra trees; docs/shape.md)."""
     from sklearn.ensemble import RandomForestClassifier
 
-    return RandomForestClassifier(trees, min_samples_leaf=2, random_state=seed,
-                                  n_jobs=1).fit(x, y)
+    return RandomForestClassifier(trees, min_samples_leaf=2, random_state=seed, n_jobs=1,
+                                  class_weight="balanced_subsample").fit(x, y)
 
 
 def fit_stacker(x: np.ndarray, y: np.ndarray, groups: np.ndarray, classes: Sequence[str],
