@@ -1,5 +1,6 @@
 """Speed of naming one candidate: descriptor + calibrated kNN with the upright size prior,
-against 50,000 views.
+against 50,000 views; with DB's scene stacker (when it has one), descriptor + the
+stacker's features (20 nearest views, geometric features) + its forest.
 
 The 50,000-view database is synthetic as in ``benchmarks/shape.py`` (mixtures of real
 SH view descriptors of DB, spread like real ones), with DB's calibration attached; the
@@ -25,10 +26,12 @@ from objcat import runtime  # noqa: E402
 runtime.configure()  # numba's threads and layer, before a stage imports numba
 
 from objcat.scenes.objects import make_object  # noqa: E402
+from objcat.segment.candidates import OrientedBox  # noqa: E402
 from objcat.sensors.presets import get_sensor  # noqa: E402
 from objcat.shape.database import ModelDatabase  # noqa: E402
 from objcat.shape.descriptors import describe  # noqa: E402
 from objcat.shape.knn import ShapeClassifier  # noqa: E402
+from objcat.shape.stacking import stack_features  # noqa: E402
 from objcat.shape.views import ViewParams, render_views  # noqa: E402
 
 
@@ -76,6 +79,8 @@ def main() -> None:
     args = parser.parse_args()
     classifier = synthetic_classifier(args.db, args.views)
     with ModelDatabase.open(args.db) as db:
+        stacker = db.stacker()
+    with ModelDatabase.open(args.db) as db:
         config = db.config.resolved()
     mesh = make_object("mug", np.random.default_rng(3)).mesh
     sensor = get_sensor("kinect")
@@ -91,7 +96,17 @@ def main() -> None:
                                                             config.settings), args.calls)
         k_wall, k_cpu = median_ms(lambda q=descriptor: classifier.classify(
             q, upright, upright=upright), args.calls)
-        print(json.dumps({"bench": "candidate", "view": name, "points": len(points),
+        stacked = {}
+        if stacker is not None:
+            box = OrientedBox(points.mean(axis=0), np.eye(3), np.ptp(points, axis=0))
+
+            def name_stacked(q=descriptor, p=points, b=box):
+                return stacker.predict(stack_features(classifier, q, p, b))
+
+            s_wall, s_cpu = median_ms(name_stacked, args.calls)
+            stacked = {"stacked_ms": round(s_wall, 3), "stacked_cpu_ms": round(s_cpu, 3),
+                       "stacked_total_cpu_ms": round(d_cpu + s_cpu, 3)}
+        print(json.dumps({"bench": "candidate", "view": name, "points": len(points), **stacked,
                           "views": args.views, "calibrated": classifier.calibration_
                           is not None,
                           "descriptor_ms": round(d_wall, 3), "descriptor_cpu_ms":

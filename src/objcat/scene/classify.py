@@ -34,7 +34,7 @@ from objcat.segment.candidates import Candidate, OrientedBox
 from objcat.shape.database import ModelDatabase
 from objcat.shape.descriptors import describe
 from objcat.shape.knn import ShapeClassifier
-from objcat.shape.stacking import stack_features
+from objcat.shape.stacking import NEIGHBOURS, stack_features
 
 SCAN = "scan"
 """Plane ids of a new scan are ``plscan_<k>``: never an id of a training scene
@@ -118,11 +118,12 @@ class DatabaseClassifier:
         """The stacker's verdict: the winner's calibrated probability (every class 0 when
         the winner is ``unknown``), the nearest views and the unknown probability."""
         descriptor = self.describe(points)
+        index, distance = self.knn.index_.kneighbors(descriptor, NEIGHBOURS)
         label, p, scores = self.stacker.predict(
-            stack_features(self.knn, descriptor, points, box))
+            stack_features(self.knn, descriptor, points, box, (index, distance)))
         if label == UNKNOWN:
             scores = dict.fromkeys(scores, 0.0)
-        index, distance = self.knn.index_.kneighbors(descriptor, self.neighbours)
+        index, distance = index[: self.neighbours], distance[: self.neighbours]
         explanation = {"stacked": True, "winner": label, "probability": round(p, 6),
                        "neighbours": [{"model": str(self.knn.models_[i]),
                                        "class": str(self.knn.classes_[i]),

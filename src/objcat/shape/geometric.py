@@ -34,6 +34,9 @@ from __future__ import annotations
 
 import numpy as np
 
+MAX_POINTS = 1000
+"""A candidate's features are measured on at most this many of its points (evenly
+strided: the fractions and medians hardly move, the cost stays flat)."""
 FEATURES = ("log_length", "log_width", "log_height", "width_ratio", "height_ratio",
             "circle_residual", "log_radius_ratio", "taper", "outside", "inner_fraction",
             "inner_height", "top_fraction", "log_density", "log_range")
@@ -57,8 +60,8 @@ def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
     d = xy - centre  # centred for conditioning
     a = np.column_stack([d, np.ones(len(d))])
     b = (d ** 2).sum(axis=1)
-    try:
-        sol, *_ = np.linalg.lstsq(a, b, rcond=None)
+    try:  # the normal equations (3 x 3): a least-squares solve costs more than the fit
+        sol = np.linalg.solve(a.T @ a, a.T @ b)
     except np.linalg.LinAlgError:
         return centre, 0.0
     c = sol[:2] / 2
@@ -74,6 +77,8 @@ def geometric_features(points: np.ndarray, center: np.ndarray, axes: np.ndarray,
     the support plane)."""
     pts = np.asarray(points, float)
     pts = pts[np.isfinite(pts).all(axis=1)]
+    count = len(pts)
+    pts = pts[:: max(1, count // MAX_POINTS)]
     size = np.maximum(np.asarray(size, float), 1e-3)
     length, width, height = size
     out = dict.fromkeys(FEATURES, 0.0)
@@ -103,5 +108,5 @@ def geometric_features(points: np.ndarray, center: np.ndarray, axes: np.ndarray,
     out["top_fraction"] = float(np.mean(z > 0.9))
     rng = float(np.linalg.norm(pts.mean(axis=0)))
     out["log_range"] = float(np.log(max(rng, 0.1)))
-    out["log_density"] = float(np.log(len(pts) * max(rng, 0.1) ** 2))
+    out["log_density"] = float(np.log(count * max(rng, 0.1) ** 2))
     return np.array([out[f] for f in FEATURES])

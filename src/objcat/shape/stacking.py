@@ -19,7 +19,7 @@ forest probability is then mapped through an isotonic calibration fitted out of 
 (scenes in K groups, each group's probabilities from the forest fitted on the others), so
 the score means the chance of being right on scene candidates, not on model views. The
 forest is stored as plain arrays (JSON in the database's ``meta`` table) and evaluated by
-a vectorised walk of all trees at once (no scikit-learn at query time, ~0.1 ms).
+a compiled walk of the trees (no scikit-learn at query time).
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from objcat.errors import InputError
 from objcat.shape.calibration import Calibration, isotonic, reliability
@@ -48,12 +49,15 @@ def feature_names(classes: Sequence[str]) -> list[str]:
             + ["nearest_distance"] + list(FEATURES))
 
 
-def stack_features(knn, descriptor: np.ndarray, points: np.ndarray, box) -> np.ndarray:
-    """The stacker's features of one candidate: ``knn`` a fitted, uncalibrated-use
-    :class:`objcat.shape.knn.ShapeClassifier`; ``box`` its :class:`OrientedBox` on the
-    support plane."""
+def stack_features(knn, descriptor: np.ndarray, points: np.ndarray, box,
+                   nearest: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """The stacker's features of one candidate: ``knn`` a fitted
+    :class:`objcat.shape.knn.ShapeClassifier` (its views, classes and size ranges);
+    ``box`` the candidate's :class:`OrientedBox` on the support plane; ``nearest``: the
+    descriptor's NEIGHBOURS nearest views (index, distance) when already found."""
     classes = knn.class_names_
-    index, distance = knn.index_.kneighbors(descriptor, NEIGHBOURS)
+    index, distance = nearest if nearest is not None else \
+        knn.index_.kneighbors(descriptor, NEIGHBOURS)
     votes = np.zeros(len(classes))
     weights = 1.0 / (distance + 1e-6)
     np.add.at(votes, knn.class_codes_[index], weights)
@@ -107,15 +111,8 @@ class Forest:
 
     def predict_proba(self, x: np.ndarray) -> np.ndarray:
         """Mean leaf probabilities of all trees for one feature vector (n_classes,)."""
-        node = self.roots.copy()
-        for _ in range(self.depth):
-            leaf = self.left[node] < 0
-            if leaf.all():
-                break
-            go_left = x[self.feature[node]] <= self.threshold[node]
-            step = np.where(go_left, self.left[node], self.right[node])
-            node = np.where(leaf, node, step)
-        return self.value[node].mean(axis=0)
+        return _walk(self.roots, self.left, self.right, self.feature, self.threshold,
+                     self.value, np.ascontiguousarray(x, dtype=np.float64))
 
     def to_dict(self) -> dict:
         return {"classes": list(self.classes), "roots": self.roots.tolist(),
@@ -226,3 +223,16 @@ def _cross_calibrated(top: np.ndarray, right: np.ndarray, fold: np.ndarray) -> n
         out[test] = isotonic(top[~test], right[~test])(top[test]) if (~test).any() \
             else top[test]
     return out
+
+
+@njit(cache=True)
+def _walk(roots, left, right, feature, threshold, value, x):
+    """Every tree from its root to the leaf ``x`` falls in (scikit-learn's rule: left
+    when the feature is <= the threshold); the mean of the leaves' class probabilities."""
+    out = np.zeros(value.shape[1])
+    for root in roots:
+        node = root
+        while left[node] >= 0:
+            node = left[node] if x[feature[node]] <= threshold[node] else right[node]
+        out += value[node]
+    return out / len(roots)
