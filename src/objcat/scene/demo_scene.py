@@ -26,7 +26,7 @@ DEMO_CLASSES = ("armchair", "ball", "bottle", "bowl", "can", "cereal_box", "cup"
 DEMO_RANGES = (1.8,)
 #: simulated home scenes (another seed than the demo's frame) the scene stacker is
 #: fitted on (objcat models calibrate --scenes)
-STACKER_SCENES = 8
+STACKER_SCENES = 16
 
 
 def scene_demo(out: Path, seed: int = 0, per_class: int = 3, scene: int = 1,
