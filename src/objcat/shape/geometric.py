@@ -33,6 +33,7 @@ Features (all finite; an undefined one is 0, with the shape of a degenerate case
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 MAX_POINTS = 1000
 """A candidate's features are measured on at most this many of its points (evenly
@@ -54,21 +55,8 @@ def support_frame(points: np.ndarray, center: np.ndarray, axes: np.ndarray,
 def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
     """Kasa's least-squares circle through 2D points: (centre, radius); the centroid and
     zero radius when the points are too few or collinear."""
-    centre = xy.mean(axis=0)
-    if len(xy) < 5:
-        return centre, 0.0
-    d = xy - centre  # centred for conditioning
-    a = np.column_stack([d, np.ones(len(d))])
-    b = (d ** 2).sum(axis=1)
-    try:  # the normal equations (3 x 3): a least-squares solve costs more than the fit
-        sol = np.linalg.solve(a.T @ a, a.T @ b)
-    except np.linalg.LinAlgError:
-        return centre, 0.0
-    c = sol[:2] / 2
-    r2 = sol[2] + c @ c
-    if not np.isfinite(r2) or r2 <= 0:
-        return centre, 0.0
-    return centre + c, float(np.sqrt(r2))
+    cx, cy, radius = _circle(np.ascontiguousarray(xy, dtype=np.float64))
+    return np.array([cx, cy]), float(radius)
 
 
 def geometric_features(points: np.ndarray, center: np.ndarray, axes: np.ndarray,
@@ -87,26 +75,62 @@ def geometric_features(points: np.ndarray, center: np.ndarray, axes: np.ndarray,
     if len(pts) < 10:
         return np.array([out[f] for f in FEATURES])
     local = support_frame(pts, center, axes, size)
-    z = np.clip(local[:, 2] / height, 0.0, 1.0)
-    wall = (z > 0.15) & (z < 0.9)
-    xy = local[wall, :2] if wall.sum() >= 10 else local[:, :2]
-    centre, radius = fit_circle(xy)
-    half = length / 2
-    radius = min(radius, 20 * half) if radius > 0 else half
-    dist = np.linalg.norm(local[:, :2] - centre, axis=1)
-    wall_dist = np.linalg.norm(xy - centre, axis=1)
-    out["circle_residual"] = float(np.sqrt(np.mean((wall_dist - radius) ** 2)) / radius)
-    out["log_radius_ratio"] = float(np.log(radius / half))
-    low, high = wall & (z < 0.4), wall & (z > 0.6)
-    if low.sum() >= 5 and high.sum() >= 5:
-        out["taper"] = float(np.log(max(np.median(dist[high]), 1e-3)
-                                    / max(np.median(dist[low]), 1e-3)))
-    out["outside"] = float(np.mean(dist > 1.25 * radius))
-    inner = dist < 0.6 * radius
-    out["inner_fraction"] = float(inner.mean())
-    out["inner_height"] = float(np.median(z[inner])) if inner.any() else 1.0
-    out["top_fraction"] = float(np.mean(z > 0.9))
+    shape = _shape_features(local, length, height)
+    for name, value in zip(FEATURES[5:12], shape, strict=True):
+        out[name] = float(value)
     rng = float(np.linalg.norm(pts.mean(axis=0)))
     out["log_range"] = float(np.log(max(rng, 0.1)))
     out["log_density"] = float(np.log(count * max(rng, 0.1) ** 2))
     return np.array([out[f] for f in FEATURES])
+
+
+@njit(cache=True)
+def _median(values: np.ndarray) -> float:
+    return float(np.median(values)) if len(values) else 0.0
+
+
+@njit(cache=True)
+def _circle(xy: np.ndarray) -> tuple[float, float, float]:
+    """Kasa's fit on the normal equations (3 x 3), centred for conditioning: (centre x,
+    centre y, radius; the centroid and 0 when degenerate)."""
+    cx, cy = xy[:, 0].mean(), xy[:, 1].mean()
+    if len(xy) < 5:
+        return cx, cy, 0.0
+    a = np.empty((len(xy), 3))
+    a[:, 0], a[:, 1], a[:, 2] = xy[:, 0] - cx, xy[:, 1] - cy, 1.0
+    b = a[:, 0] ** 2 + a[:, 1] ** 2
+    m = a.T @ a
+    if abs(np.linalg.det(m)) < 1e-300:
+        return cx, cy, 0.0
+    sol = np.linalg.solve(m, a.T @ b)
+    ox, oy = sol[0] / 2, sol[1] / 2
+    r2 = sol[2] + ox * ox + oy * oy
+    if not np.isfinite(r2) or r2 <= 0:
+        return cx, cy, 0.0
+    return cx + ox, cy + oy, np.sqrt(r2)
+
+
+@njit(cache=True)
+def _shape_features(local: np.ndarray, length: float, height: float) -> np.ndarray:
+    """circle_residual, log_radius_ratio, taper, outside, inner_fraction, inner_height,
+    top_fraction from the points in the box frame (see the module docstring)."""
+    z = np.minimum(np.maximum(local[:, 2] / height, 0.0), 1.0)
+    wall = (z > 0.15) & (z < 0.9)
+    xy = np.ascontiguousarray(local[wall, :2] if wall.sum() >= 10 else local[:, :2])
+    cx, cy, radius = _circle(xy)
+    half = length / 2
+    radius = min(radius, 20 * half) if radius > 0 else half
+    dist = np.sqrt((local[:, 0] - cx) ** 2 + (local[:, 1] - cy) ** 2)
+    wall_dist = np.sqrt((xy[:, 0] - cx) ** 2 + (xy[:, 1] - cy) ** 2)
+    out = np.zeros(7)
+    out[0] = np.sqrt(np.mean((wall_dist - radius) ** 2)) / radius
+    out[1] = np.log(radius / half)
+    low, high = wall & (z < 0.4), wall & (z > 0.6)
+    if low.sum() >= 5 and high.sum() >= 5:
+        out[2] = np.log(max(_median(dist[high]), 1e-3) / max(_median(dist[low]), 1e-3))
+    out[3] = np.mean(dist > 1.25 * radius)
+    inner = dist < 0.6 * radius
+    out[4] = np.mean(inner)
+    out[5] = _median(z[inner]) if inner.any() else 1.0
+    out[6] = np.mean(z > 0.9)
+    return out
