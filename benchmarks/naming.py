@@ -7,7 +7,7 @@ prints per class: objects, extracted, named right of the extracted, named right 
 the oracle; and the confusion matrices. JSON lines; ``--markdown`` adds the tables for
 docs/shape.md.
 
-    python benchmarks/naming.py FOLDER --db home.db [--classes ...] [--mosd] [--markdown]
+    python benchmarks/naming.py FOLDER --db home.db [--mosd] [--no-stacker] [--markdown]
 """
 
 from __future__ import annotations
