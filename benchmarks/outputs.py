@@ -1,5 +1,6 @@
 """Digest of what a fixed set of commands writes: the check that a refactoring changed no
-output (theories, dataset files, simulated scenes, experiment numbers).
+output (theories, dataset files, simulated scenes, experiment datasets, numbers and
+reports).
 
 Runs each command in a fresh process with ``--src`` first on the path, so the same script
 measures two checkouts (e.g. the base commit unpacked by ``git archive``, and the working
@@ -26,6 +27,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 MOSD_SCENES = ("learn0.pcd", "learn1.pcd", "learn2.pcd", "learn33.pcd", "learn34.pcd",
                "learn35.pcd")
+EXPERIMENTS = ("noise", "nonrelational", "mosd", "recursion")
+"""``objcat experiment NAME --size demo``: its dataset folders (simulated arena scenes
+with instances and descriptors, the mOSD scenes above, the angle-only set), numbers,
+report and plots."""
 TIMING_KEYS = ("seconds", "ms", "frames_per_second", "timings")
 
 
@@ -39,11 +44,22 @@ def _untimed(value):
     return value
 
 
+def _file_bytes(path: Path, work: Path) -> bytes:
+    """A file's bytes with the scratch folder's name (datasets record their scene paths)
+    replaced; a JSON file (an experiment's ``results.json``) without its wall-clock
+    fields."""
+    data = path.read_bytes().replace(str(work).encode(), b"WORK")
+    if path.suffix == ".json":
+        try:
+            return json.dumps(_untimed(json.loads(data)), sort_keys=True).encode()
+        except json.JSONDecodeError:
+            pass
+    return data
+
+
 def _digest_tree(folder: Path, work: Path) -> dict[str, str]:
-    """SHA-256 per file, with the scratch folder's name (datasets record their scene
-    paths) replaced."""
-    return {str(p.relative_to(folder)): hashlib.sha256(
-                p.read_bytes().replace(str(work).encode(), b"WORK")).hexdigest()
+    """SHA-256 per file (:func:`_file_bytes`)."""
+    return {str(p.relative_to(folder)): hashlib.sha256(_file_bytes(p, work)).hexdigest()
             for p in sorted(folder.rglob("*")) if p.is_file() and "cache" not in p.parts
             and not p.name.startswith(".")}
 
@@ -76,7 +92,9 @@ def commands(data: Path, work: Path) -> list[tuple[str, list[str], Path | None]]
          None),
         ("crossval", ["crossval", str(work / "ds"), "--folds", "2", "--json"], None),
         ("crossval sim", ["crossval", str(work / "ds_sim"), "--folds", "2", "--json"], None),
-    ]
+    ] + [(f"experiment {name}", ["experiment", name, "--size", "demo", "--out",
+                                 str(work / f"exp_{name}"), "--mosd", str(scenes), "--json"],
+          work / f"exp_{name}") for name in EXPERIMENTS]
 
 
 def run(src: Path, data: Path, work: Path) -> None:
