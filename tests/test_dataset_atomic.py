@@ -29,7 +29,7 @@ WRITES = [(os, "replace"), (os, "rename"), (os, "fsync"), (os, "link"), (os, "mk
 
 
 def fake_scene(faces: int):
-    def process(item, options):
+    def process(item, options, hook=None):
         _, number, key = item
         planes = box_faces(scene=number)[:faces]
         example = Example("box", key, tuple(p.index for p in planes), "ground_truth")

@@ -18,10 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from objcat.experiments.data import ARENA_BUILD, RAMPS, SimulationSpec, simulate_to
+from objcat.experiments.data import ARENA_BUILD, SimulationSpec, simulate_to
 from objcat.io.atomic import atomic_write_text
 from objcat.parallel import Executor
-from objcat.relational.dataset import analyse_scene_file, scene_examples
+from objcat.relational.dataset import AnalysedScene, process_scene
+from objcat.relational.examples import Example
 from objcat.relational.params import DescriptionParams
 from objcat.scenes.record import read_record, sidecar_path
 
@@ -61,37 +62,31 @@ object ranges (``camera="low", catalogue="random"``), which the arena defaults l
 issue 19."""
 
 
-def _scene(index: int, spec: SimulationSpec, folder: Path) -> tuple[list, list]:
-    path = simulate_to(index, spec, folder)
-    planes, facts, truth, _ = analyse_scene_file(str(path), index, ANGLE_BUILD)
-    record = read_record(sidecar_path(path))
+ANGLE_EXAMPLES = replace(ANGLE_BUILD, step_subsets=False, step_class=None)
+"""One example per object: no step runs, no single steps."""
+
+
+def angle_examples(scene: AnalysedScene, examples: list[Example]
+                   ) -> tuple[list[Example], list[tuple[AngleExample, list]]]:
+    """The dataset builder's hook (:data:`objcat.relational.dataset.SceneHook`): per
+    example its planes from the floor up, its number of steps and its ``angle/3`` pairs."""
+    record = read_record(sidecar_path(scene.path))
     pose = np.asarray(record["camera"]["pose"], dtype=float)
     steps = {obj["labels"][0] // 10: int(obj.get("params", {}).get("steps", 0))
              for obj in record["objects"]}
-    height = {p.index: float((pose @ np.append(p.centroid, 1.0))[2]) for p in planes}
-    ids = {p.index: p.id for p in planes}
-    options = replace(ANGLE_BUILD, step_subsets=False, step_class=None)
-    examples, angles = [], []
-    angle_of = {(f.args[0], f.args[1]): f.args[2] for f in facts.get("angle")}
-    for example in scene_examples(path.stem, planes, truth, options):
+    height = {p.index: float((pose @ np.append(p.centroid, 1.0))[2]) for p in scene.planes}
+    ids = {p.index: p.id for p in scene.planes}
+    angle_of = {(f.args[0], f.args[1]): f.args[2] for f in scene.facts.get("angle")}
+    extras = []
+    for example in examples:
         order = sorted(example.planes, key=lambda i: (height[i], i))
         names = tuple(ids[i] for i in order)
-        obj = _owner(planes, truth, example.planes[0])
-        cls = RAMPS.get(example.cls, example.cls)
-        examples.append(AngleExample(cls, path.stem, names,
-                                     steps.get(obj, 0) if cls == "staircase" else 0))
-        for a in names:
-            for b in names:
-                if a != b and (a, b) in angle_of:
-                    angles.append((a, b, str(angle_of[(a, b)])))
-    return [e.__dict__ for e in examples], angles
-
-
-def _owner(planes, truth, index: int) -> int:
-    plane = next(p for p in planes if p.index == index)
-    votes = np.bincount(truth.object_ids[plane.indices])
-    votes[0] = 0
-    return int(np.argmax(votes))
+        obj = scene.owners[example.planes[0]]
+        found = AngleExample(example.cls, scene.key, names,
+                             steps.get(obj, 0) if example.cls == "staircase" else 0)
+        extras.append((found, [(a, b, str(angle_of[(a, b)])) for a in names for b in names
+                               if a != b and (a, b) in angle_of]))
+    return examples, extras
 
 
 def angle_dataset(scenes: int, seed: int, folder: str | Path,
@@ -110,13 +105,15 @@ def angle_dataset(scenes: int, seed: int, folder: str | Path,
             return AngleData.from_json(data)
     (folder / "scenes").mkdir(parents=True, exist_ok=True)
     with running(executor) as ex:
-        results = ex.map(_scene, range(scenes), spec, folder / "scenes",
-                         desc="simulate + segment")
+        files = ex.map(simulate_to, range(scenes), spec, folder / "scenes", desc="simulate")
+        items = [(str(Path(f).resolve()), i, Path(f).stem) for i, f in enumerate(files)]
+        results = ex.map(process_scene, items, ANGLE_EXAMPLES, angle_examples,
+                         desc="segment")
     examples, angles = [], []
-    for found, pairs in results:
-        examples += [AngleExample(e["cls"], e["scene"], tuple(e["planes"]), e["steps"])
-                     for e in found]
-        angles += pairs
+    for result in results:
+        for found, pairs in result.extras:
+            examples.append(found)
+            angles += pairs
     data = AngleData(examples, list(dict.fromkeys(angles)))
     atomic_write_text(cache, json.dumps({"spec": spec.to_dict(), **data.to_json()}) + "\n")
     return data

@@ -1,12 +1,14 @@
 """Datasets for the experiments, made from scenes: simulate -> segment -> describe -> label.
 
-A dataset folder is what ``objcat dataset build`` writes (``examples.json``, ``facts.pl``)
-plus ``extras.json``: per example the physical object instance it shows (for
+A dataset folder is what ``objcat dataset build`` writes (``examples.json``, ``facts.pl``),
+made by the same builder (:func:`objcat.relational.dataset.build_dataset`), plus
+``extras.json``: per example the physical object instance it shows (for
 leave-one-instance-out splits) and the fixed-length plane-set descriptor of the
 non-relational baseline, both of which need the segmentation's planes and so are made in
-the same pass. ``spec.json`` records how the folder was made; a folder whose spec matches
-is loaded instead of built again, and scene files already simulated are kept, so re-runs
-are fast and an interrupted build resumes.
+the same pass, by the builder's hook (:class:`ExperimentExamples`). ``spec.json`` records
+how the folder was made; a folder whose spec matches is loaded instead of built again,
+and scene files already simulated are kept, so re-runs are fast and an interrupted build
+resumes.
 """
 
 from __future__ import annotations
@@ -29,14 +31,13 @@ from objcat.parallel import Executor
 from objcat.relational.dataset import (
     ARENA_OPTIONS,
     ARENA_RENAME,
+    AnalysedScene,
+    Build,
     BuildOptions,
-    analyse_scene_file,
+    build_dataset,
     load_dataset,
     parts_path,
-    plane_owners,
-    scene_examples,
     scene_files,
-    write_dataset,
 )
 from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import FactBase
@@ -151,16 +152,7 @@ class Dataset:
         raise InputError("--group-by", f"must be none, scene or instance, got {by!r}")
 
 
-@dataclass(frozen=True)
-class SceneData:
-    key: str
-    facts: list
-    examples: tuple[Example, ...]
-    instances: tuple[str, ...]
-    descriptors: tuple[tuple[float, ...], ...]
-
-
-def _instance_names(path: Path, key: str) -> dict[int, str]:
+def _instance_names(path: Path) -> dict[int, str]:
     """Object id -> physical instance: the simulator's ``params.instance`` where the
     scene draws from a fixed pool, else the object itself (seen in this scene only)."""
     side = sidecar_path(path)
@@ -174,24 +166,28 @@ def _instance_names(path: Path, key: str) -> dict[int, str]:
     return names
 
 
-def analyse_scene(item: tuple[str, int, str], options: BuildOptions,
-                  class_map: Mapping[str, str], classes: Sequence[str] | None) -> SceneData:
-    """Segment, describe and label one scene file; examples renamed by ``class_map``."""
-    path, number, key = item
-    planes, facts, truth, _ = analyse_scene_file(path, number, options)
-    owners = plane_owners(planes, truth.object_ids)
-    names = _instance_names(Path(path), key)
-    examples, instances, descriptors = [], [], []
-    for example in scene_examples(key, planes, truth, options):
-        cls = class_map.get(example.cls, example.cls)
-        if classes and cls not in classes:
-            continue
-        obj = owners[example.planes[0]]
-        examples.append(replace(example, cls=cls))
-        instances.append(names.get(obj, f"{key}/{obj}"))
-        descriptors.append(tuple(plane_set_descriptor([planes[i] for i in example.planes])))
-    return SceneData(key, facts.to_json(), tuple(examples), tuple(instances),
-                     tuple(descriptors))
+@dataclass(frozen=True)
+class ExperimentExamples:
+    """The experiments' :data:`objcat.relational.dataset.SceneHook`: examples renamed by
+    ``class_map`` and, when ``classes`` is given, only those of ``classes``; per example
+    its physical instance and its plane-set descriptor (``extras.json``)."""
+
+    class_map: Mapping[str, str] = field(default_factory=dict)
+    classes: tuple[str, ...] = ()
+
+    def __call__(self, scene: AnalysedScene, examples: list[Example]
+                 ) -> tuple[list[Example], list[tuple[str, tuple[float, ...]]]]:
+        names = _instance_names(scene.path)
+        kept, extras = [], []
+        for example in examples:
+            cls = self.class_map.get(example.cls, example.cls)
+            if self.classes and cls not in self.classes:
+                continue
+            obj = scene.owners[example.planes[0]]
+            kept.append(replace(example, cls=cls))
+            extras.append((names.get(obj, f"{scene.key}/{obj}"), tuple(plane_set_descriptor(
+                [scene.planes[i] for i in example.planes]))))
+        return kept, extras
 
 
 def simulate_to(index: int, spec: SimulationSpec, folder: Path, parts: bool = False) -> Path:
@@ -218,40 +214,29 @@ def simulate_to(index: int, spec: SimulationSpec, folder: Path, parts: bool = Fa
     return write_frame(stem, rendering.cloud.with_(normals=None), record)
 
 
-def _simulated_scene(index: int, spec: SimulationSpec, folder: Path,
-                     options: BuildOptions) -> SceneData:
-    path = simulate_to(index, spec, folder, options.planes == "oracle")
-    return analyse_scene((str(path), index, path.stem), options, spec.class_map,
-                         _kept(spec))
-
-
 def _kept(spec: SimulationSpec) -> tuple[str, ...]:
     return tuple(dict.fromkeys(spec.class_map.get(c, c) for c in spec.floor_classes))
 
 
-def _assemble(results: Sequence[SceneData], files: Sequence[Path], options: BuildOptions,
-              folder: Path, spec: dict) -> Dataset:
-    examples = ExampleSet(segmentation=asdict(options.segmentation),
-                          description=options.description.to_dict())
-    for file in files:
-        examples = examples.add_scene(file.stem, str(file.resolve()))
-    facts = FactBase()
-    rows, instances, descriptors = [], {}, {}
-    for result in results:
-        facts.extend(FactBase.from_json(result.facts))
-        for example, inst, desc in zip(result.examples, result.instances, result.descriptors,
-                                       strict=True):
-            if example.id not in instances:
-                rows.append(example)
-                instances[example.id] = inst
-                descriptors[example.id] = np.asarray(desc)
-    examples = examples.with_examples(rows)
-    write_dataset(folder, examples, facts)
-    extras = {"instances": instances,
-              "descriptors": {k: [round(float(x), 9) for x in v] for k, v in descriptors.items()}}
-    atomic_write_text(folder / EXTRAS_FILE, json.dumps(extras) + "\n")
-    atomic_write_text(folder / SPEC_FILE, to_json(spec, indent=1) + "\n")
-    return Dataset(examples, facts, instances, descriptors, folder)
+def _build(files: Sequence[Path], folder: Path, options: BuildOptions, hook: ExperimentExamples,
+           executor: Executor | None, spec: dict) -> Dataset:
+    """The one dataset builder (:func:`objcat.relational.dataset.build_dataset`) with the
+    experiments' hook; ``extras.json`` and ``spec.json`` (last: what marks the folder
+    complete) written into the folder before it is swapped in."""
+    def finish(tmp: Path, build: Build) -> None:
+        extras = build.extras
+        data = {"instances": {k: inst for k, (inst, _) in extras.items()},
+                "descriptors": {k: [round(float(x), 9) for x in desc]
+                                for k, (_, desc) in extras.items()}}
+        atomic_write_text(tmp / EXTRAS_FILE, json.dumps(data) + "\n")
+        atomic_write_text(tmp / SPEC_FILE, to_json(spec, indent=1) + "\n")
+
+    with running(executor) as ex:
+        build = build_dataset(files, folder, options, ex, hook=hook, finish=finish,
+                              own=(EXTRAS_FILE, SPEC_FILE), relative_paths=False)
+    extras = build.extras
+    return Dataset(build.dataset, build.facts, {k: inst for k, (inst, _) in extras.items()},
+                   {k: np.asarray(desc) for k, (_, desc) in extras.items()}, folder)
 
 
 def open_dataset(folder: str | os.PathLike[str]) -> Dataset:
@@ -294,10 +279,11 @@ def simulated_dataset(spec: SimulationSpec, folder: str | os.PathLike[str],
     scenes = Path(scenes) if scenes is not None else folder / "scenes"
     scenes.mkdir(parents=True, exist_ok=True)
     with running(executor) as ex:
-        results = ex.map(_simulated_scene, range(spec.scenes), spec, scenes, options,
-                         desc="simulate + describe")
-    files = [scenes / f"scene_{i:04d}.pcd" for i in range(spec.scenes)]
-    return _assemble(results, files, options, folder, record)
+        ex.map(simulate_to, range(spec.scenes), spec, scenes, options.planes == "oracle",
+               desc="simulate")
+        files = [scenes / f"scene_{i:04d}.pcd" for i in range(spec.scenes)]
+        return _build(files, folder, options, ExperimentExamples(spec.class_map, _kept(spec)),
+                      ex, record)
 
 
 def scene_dataset(scenes: str | os.PathLike[str] | Sequence[Path], folder: str | os.PathLike[str],
@@ -311,11 +297,8 @@ def scene_dataset(scenes: str | os.PathLike[str] | Sequence[Path], folder: str |
     found = _cached(folder, record)
     if found is not None:
         return found
-    items = [(str(f), i, f.stem) for i, f in enumerate(files)]
-    with running(executor) as ex:
-        results = ex.map(analyse_scene, items, options, {}, tuple(classes or ()),
-                         desc="segment + describe")
-    return _assemble(results, files, options, folder, record)
+    return _build(files, folder, options, ExperimentExamples(classes=tuple(classes or ())),
+                  executor, record)
 
 
 def _options_dict(options: BuildOptions) -> dict:

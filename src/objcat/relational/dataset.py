@@ -25,9 +25,10 @@ from __future__ import annotations
 import os
 import re
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -111,7 +112,8 @@ class BuildOptions:
 @dataclass(frozen=True)
 class SceneExamples:
     """What one scene adds to a dataset: its facts and examples, with counts and times
-    (not :class:`objcat.scene.pipeline.SceneResult`, a frame's detections)."""
+    (not :class:`objcat.scene.pipeline.SceneResult`, a frame's detections), and per
+    example what the build's hook added (``extras``; empty without a hook)."""
 
     key: str
     facts: list
@@ -120,6 +122,28 @@ class SceneExamples:
     assigned: int
     segment_ms: float
     describe_ms: float
+    extras: tuple = ()
+
+
+@dataclass(frozen=True)
+class AnalysedScene:
+    """One scene file segmented, described and labelled: what a :data:`SceneHook` sees."""
+
+    path: Path
+    key: str
+    planes: list[Plane]
+    facts: FactBase
+    truth: GroundTruth
+    owners: dict[int, int]
+    """Plane index -> the object holding most of its points (:func:`plane_owners`)."""
+
+
+SceneHook = Callable[[AnalysedScene, list[Example]], tuple[list[Example], list]]
+"""What a caller adds to the build of each scene (the experiments: each example's
+physical instance and plane-set descriptor): given the scene and its ground-truth
+examples, the examples to keep and one extra per kept example. It runs in the worker
+that analysed the scene, beside the planes, so it must pickle (a module-level function
+or a frozen dataclass instance)."""
 
 
 ARENA_RENAME = (("pitch_ramp", "ramp"), ("roll_ramp", "ramp"))
@@ -237,14 +261,20 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
     return planes, facts, truth, (1000 * (middle - start), 1000 * (end - middle))
 
 
-def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneExamples:
-    """Segment, describe and label one scene file (a task for the executor)."""
+def process_scene(item: tuple[str, int, str], options: BuildOptions,
+                  hook: SceneHook | None = None) -> SceneExamples:
+    """Segment, describe and label one scene file (a task for the executor); ``hook``
+    filters the examples and adds an extra per example."""
     path, number, key = item
     planes, facts, truth, (segment_ms, describe_ms) = analyse_scene_file(path, number, options)
     examples = scene_examples(key, planes, truth, options)
-    assigned = len(plane_owners(planes, truth.object_ids))
-    return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), assigned,
-                       segment_ms, describe_ms)
+    owners = plane_owners(planes, truth.object_ids)
+    extras: list = []
+    if hook is not None:
+        examples, extras = hook(AnalysedScene(Path(path), key, planes, facts, truth, owners),
+                                examples)
+    return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), len(owners),
+                         segment_ms, describe_ms, tuple(extras))
 
 
 def write_dataset(out: Path, dataset: ExampleSet, facts: FactBase) -> None:
@@ -267,20 +297,49 @@ def scene_files(folder: str | os.PathLike[str]) -> list[Path]:
     return files
 
 
-def _stored_path(file: Path, out_dir: Path) -> str:
+def _stored_path(file: Path, out_dir: Path | None) -> str:
     file = file.resolve()
+    if out_dir is None:
+        return str(file)
     try:
         return str(file.relative_to(out_dir.resolve()))
     except ValueError:
         return str(file)
 
 
+class Build(NamedTuple):
+    """What a build wrote: the examples, their fact base and each scene's part."""
+
+    dataset: ExampleSet
+    facts: FactBase
+    scenes: list[SceneExamples]
+
+    @property
+    def extras(self) -> dict[str, object]:
+        """Example id -> what the build's hook added for it (of the examples kept)."""
+        out: dict[str, object] = {}
+        for scene in self.scenes:
+            for example, extra in zip(scene.examples, scene.extras, strict=True):
+                out.setdefault(example.id, extra)
+        return out
+
+
+Finish = Callable[[Path, Build], None]
+"""Writes a caller's own files into the dataset folder being built (before it is
+swapped in), e.g. the experiments' ``extras.json`` and ``spec.json``."""
+
+
 def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                   options: BuildOptions | None = None, executor: Executor | None = None,
-                  *, aleph: bool = False
-                  ) -> tuple[ExampleSet, FactBase, list[SceneExamples]]:
-    """Build and write a dataset folder from scene files (with ``aleph``, the ALEPH files
-    in its ``aleph/``); returns what was written. The folder appears whole or not at all.
+                  *, aleph: bool = False, hook: SceneHook | None = None,
+                  finish: Finish | None = None, own: Sequence[str] = (),
+                  relative_paths: bool = True) -> Build:
+    """Build and write a dataset folder from scene files; returns what was written. The
+    folder appears whole or not at all: ``examples.json``, ``facts.pl``, with ``aleph``
+    the ALEPH files in its ``aleph/``, and whatever ``finish`` writes (its entries named
+    in ``own``); other entries of an existing folder are carried over. ``hook`` runs on
+    every scene (:data:`SceneHook`). Scene files below the folder are stored relative to
+    it unless not ``relative_paths``. An example id seen twice keeps its first example.
     """
     options = options or BuildOptions()
     out = check_output(out_dir, folder=True)
@@ -288,28 +347,32 @@ def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.Pat
                          description=options.description.to_dict())
     items = []
     for file in map(Path, files):
-        dataset = dataset.add_scene(file.stem, _stored_path(file, out))
+        dataset = dataset.add_scene(file.stem, _stored_path(file, out if relative_paths
+                                                            else None))
         # absolute, so that workers started in another folder find the file too
         items.append((str(file.resolve()), dataset.scene(file.stem).number, file.stem))
     if len(items) != len({key for _, _, key in items}):
         raise InputError(out, "two scene files share a name; scene keys must be unique")
     executor = executor or Executor()
     facts = FactBase()
-    examples: list[Example] = []
+    examples: dict[str, Example] = {}
     results = []
     with executor:
-        for result in executor.imap(process_scene, items, options, desc="scenes"):
+        for result in executor.imap(process_scene, items, options, hook, desc="scenes"):
             facts.extend(FactBase.from_json(result.facts))
-            examples += result.examples
+            for example in result.examples:
+                examples.setdefault(example.id, example)
             results.append(result)
-    dataset = dataset.with_examples(dict.fromkeys(examples))  # drop duplicates, keep order
-    with atomic_folder(out, DATASET_ENTRIES) as tmp:
-        write_dataset(tmp, dataset, facts)
+    build = Build(dataset.with_examples(examples.values()), facts, results)
+    with atomic_folder(out, DATASET_ENTRIES + tuple(own)) as tmp:
+        write_dataset(tmp, build.dataset, facts)
         if aleph:
             from objcat.relational.aleph import write_aleph  # aleph imports this module
 
-            write_aleph(dataset, facts, tmp / ALEPH_FOLDER)
-    return dataset, facts, results
+            write_aleph(build.dataset, facts, tmp / ALEPH_FOLDER)
+        if finish is not None:
+            finish(tmp, build)
+    return build
 
 
 def load_dataset(folder: str | os.PathLike[str]) -> tuple[ExampleSet, FactBase]:
