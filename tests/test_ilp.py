@@ -425,3 +425,16 @@ def test_join_by_key_offsets_is_the_join_by_bisection():
         assert direct.vars == (Var("A"), Var("B"), Var("C"))
         assert np.array_equal(direct.m, join_rows(rows, probe).m)
     assert key_starts(np.array([0, 10**6])) is None      # too sparse: bisection
+
+
+def test_one_vs_rest_determinations_name_the_template_head():
+    data = synthetic.generate(150, seed=4)
+    kb = synthetic.problem(data, "wall").background
+    allowed = {"member", "angle", "incl"}
+    model = OneVsRestRules(kb, ["modeh(1, cls(+planeset))", *synthetic.MODES],
+                           [(("cls", 1), (p, a)) for p, a in
+                            (("member", 2), ("angle", 3), ("incl", 2))], clauselength=4)
+    model.fit([s for _, s in data.examples], [c for c, _ in data.examples])
+    used = {literal.indicator[0] for theory in model.theories_.values() for rule in theory.rules
+            for literal in rule.body}
+    assert used and used <= allowed, used

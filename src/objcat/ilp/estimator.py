@@ -36,8 +36,10 @@ def _knowledge_base(background) -> KnowledgeBase:
 _ALEPH = Settings()  # the parameters' defaults: ALEPH's, from the one settings table
 
 
-class RuleClassifier(ClassifierMixin, BaseEstimator):
-    """ALEPH-style rule learner for one target; ``X`` holds ground target atoms."""
+class _RuleSearch(ClassifierMixin, BaseEstimator):
+    """The parameters both estimators share: the background, the language and ALEPH's
+    search settings (defaults from the one settings table); scikit-learn reads them from
+    this ``__init__``'s signature."""
 
     def __init__(self, background=None, modes=(), determinations=(), i=_ALEPH.i,
                  clauselength=_ALEPH.clauselength, noise=_ALEPH.noise, minpos=_ALEPH.minpos,
@@ -55,6 +57,10 @@ class RuleClassifier(ClassifierMixin, BaseEstimator):
         self.nodes = nodes
         self.evalfn = evalfn
         self.search = search
+
+
+class RuleClassifier(_RuleSearch):
+    """ALEPH-style rule learner for one target; ``X`` holds ground target atoms."""
 
     def settings(self) -> Settings:
         return Settings().with_("RuleClassifier", **_search_params(self),
@@ -88,29 +94,21 @@ def _with_head(modes: Sequence, name: str) -> list[Mode]:
     return out
 
 
-class OneVsRestRules(ClassifierMixin, BaseEstimator):
+def _determinations_for(determinations: Sequence, modes: Sequence, name: str) -> list:
+    """The template's determinations with its head predicate renamed to ``name``."""
+    heads = {m.name for m in (m if isinstance(m, Mode) else parse_mode(m) for m in modes)
+             if m.head}
+    return [((name, h[1]) if h[0] in heads else h, b) for h, b in determinations]
+
+
+class OneVsRestRules(_RuleSearch):
     """One theory per class; ``X`` holds each example's argument terms (tuple or term).
 
     The modeh in ``modes`` is a template: its predicate name is replaced by each class
-    name. An example takes the class whose covering rule was most precise on the training
-    data (Laplace estimate of its counts); an example no rule covers gets ``None``.
+    name (in ``determinations`` too). An example takes the class whose covering rule was
+    most precise on the training data (Laplace estimate of its counts); an example no rule
+    covers gets ``None``.
     """
-
-    def __init__(self, background=None, modes=(), i=_ALEPH.i,
-                 clauselength=_ALEPH.clauselength, noise=_ALEPH.noise, minpos=_ALEPH.minpos,
-                 minacc=_ALEPH.minacc, nodes=_ALEPH.nodes, evalfn=_ALEPH.evalfn,
-                 search=_ALEPH.search, intervals=_ALEPH.intervals):
-        self.background = background
-        self.modes = modes
-        self.intervals = intervals
-        self.i = i
-        self.clauselength = clauselength
-        self.noise = noise
-        self.minpos = minpos
-        self.minacc = minacc
-        self.nodes = nodes
-        self.evalfn = evalfn
-        self.search = search
 
     def fit(self, X: Sequence, y: Sequence, on_event=None) -> OneVsRestRules:
         labels = [str(v) for v in y]
@@ -120,8 +118,9 @@ class OneVsRestRules(ClassifierMixin, BaseEstimator):
         params = _search_params(self)
         for cls in self.classes_:
             atoms = [_atom(cls, x) for x in X]
-            model = RuleClassifier(self.kb_, _with_head(self.modes, cls), (), **params,
-                                   intervals=self.intervals)
+            model = RuleClassifier(self.kb_, _with_head(self.modes, cls),
+                                   _determinations_for(self.determinations, self.modes, cls),
+                                   **params, intervals=self.intervals)
             model.fit(atoms, [lab == cls for lab in labels], on_event)
             self.theories_[cls] = model.theory_
         return self
