@@ -18,6 +18,11 @@ A dataset is a folder: ``examples.json`` (:mod:`objcat.relational.examples`) and
 ``aleph/``. The folder is built whole in a hidden sibling and swapped in
 (:func:`objcat.io.atomic.atomic_folder`): an interrupted build leaves the previous
 dataset, never a mix of two builds.
+
+This is the one place where scenes become examples: ``objcat dataset build``, the
+experiments' datasets (:mod:`objcat.experiments.data`, which add each example's instance
+and descriptor through the :data:`SceneHook`, and their own files through ``finish``)
+and the angle-only set (:mod:`objcat.experiments.angles`) all run :func:`process_scene`.
 """
 
 from __future__ import annotations
