@@ -19,6 +19,7 @@ import argparse
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -31,6 +32,7 @@ EXPERIMENTS = ("noise", "nonrelational", "mosd", "recursion")
 """``objcat experiment NAME --size demo``: its dataset folders (simulated arena scenes
 with instances and descriptors, the mOSD scenes above, the angle-only set), numbers,
 report and plots."""
+REPORT_TIME = re.compile(rb"\d+(?:\.\d+)? (?:CPU )?s\b")
 TIMING_KEYS = ("seconds", "ms", "frames_per_second", "timings")
 
 
@@ -47,8 +49,10 @@ def _untimed(value):
 def _file_bytes(path: Path, work: Path) -> bytes:
     """A file's bytes with the scratch folder's name (datasets record their scene paths)
     replaced; a JSON file (an experiment's ``results.json``) without its wall-clock
-    fields."""
+    fields, a report without its times."""
     data = path.read_bytes().replace(str(work).encode(), b"WORK")
+    if path.suffix in (".md", ".html"):  # a report's "learned in 1.3 s (0.1 CPU s)"
+        return REPORT_TIME.sub(b"T s", data)
     if path.suffix == ".json":
         try:
             return json.dumps(_untimed(json.loads(data)), sort_keys=True).encode()
