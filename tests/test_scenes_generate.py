@@ -135,3 +135,32 @@ def test_cli_workers_write_the_same_bytes(tmp_path):
     b = _run(tmp_path, "b", "--workers", "2")
     for path in a.iterdir():
         assert path.read_bytes() == (b / path.name).read_bytes()
+
+
+def test_approach_camera_sees_the_whole_object():
+    """``approach``: one floor object, every corner of its bounding box inside the image,
+    facing the robot, nothing but small clutter beside it."""
+    from dataclasses import replace
+
+    from objcat.scenes.generate import ARENA, CAMERAS
+
+    sensor = get_sensor("kinect")
+    intr = sensor.intrinsics
+    config = replace(ARENA, floor_classes=("staircase",), **CAMERAS["approach"])
+    for index in range(6):
+        scene = generate_scene(config, sensor, scene_rng(5, index))
+        obj = scene.objects[0]
+        assert [p.obj.class_name for p in scene.objects[1:]] == \
+            ["clutter"] * (len(scene.objects) - 1)
+        hx, hy, top = obj.obj.size[0] / 2, obj.obj.size[1] / 2, obj.obj.size[2]
+        corners = np.array([[x, y, z, 1.0] for x in (-hx, hx) for y in (-hy, hy)
+                            for z in (0.0, top)]) @ obj.pose.T
+        cam = (np.linalg.inv(scene.camera_pose) @ corners.T).T[:, :3]
+        assert (cam[:, 2] > 0).all()
+        u = intr.fx * cam[:, 0] / cam[:, 2] + intr.cx
+        v = intr.fy * cam[:, 1] / cam[:, 2] + intr.cy
+        assert (u >= 0).all() and (u < intr.width).all()
+        assert (v >= 0).all() and (v < intr.height).all()
+        assert np.linalg.norm(obj.pose[:2, 3]) < sensor.max_range
+        front = obj.pose[:3, :3] @ [-1.0, 0.0, 0.0]  # the object's front faces the robot
+        assert front @ -obj.pose[:3, 3] > 0

@@ -61,6 +61,14 @@ object ranges (``camera="low", catalogue="random"``), which the arena defaults l
 issue 19."""
 
 
+ANGLE_CAMERA = "approach"
+"""The scans of the set: one object per scene, seen whole by a robot stopped in front of
+it (:attr:`objcat.scenes.generate.SceneConfig.approach`). With the arena's low camera
+and several objects per scene (as first measured) half of the staircases showed fewer
+than three planes: hidden behind other objects, seen from behind, or their upper steps
+above the field of view."""
+
+
 def _scene(index: int, spec: SimulationSpec, folder: Path) -> tuple[list, list]:
     path = simulate_to(index, spec, folder)
     planes, facts, truth, _ = analyse_scene_file(str(path), index, ANGLE_BUILD)
@@ -102,7 +110,7 @@ def angle_dataset(scenes: int, seed: int, folder: str | Path,
     from objcat.experiments.crossval import running
     folder = Path(folder)
     spec = SimulationSpec(scenes=scenes, seed=seed, floor_classes=tuple(classes),
-                          camera="low", catalogue="random")
+                          objects=(1, 1), camera=ANGLE_CAMERA, catalogue="random")
     cache = folder / "angles.json"
     if cache.is_file():
         data = json.loads(cache.read_text())

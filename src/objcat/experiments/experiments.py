@@ -78,14 +78,14 @@ class Size:
     mosd_folds: int
     objects: tuple[int, int] = (2, 4)
     floor_classes: tuple[str, ...] | None = None
-    angle_scenes: int = 100
-    """Scenes of the recursion experiment's angle-only data set."""
+    angle_scenes: int = 200
+    """Scenes of the recursion experiment's angle-only data set (one object each)."""
 
 
 SIZES = {
     "small": Size(scenes=12, folds=3, noise=2, instance_scenes=10, instances=2,
                   mosd_scenes=(0, 1, 2, 3, 33, 34, 35, 36), mosd_folds=2,
-                  objects=(3, 4), angle_scenes=24),
+                  objects=(3, 4), angle_scenes=36),
     "medium": Size(scenes=120, folds=5, noise=10, instance_scenes=120, instances=5,
                    mosd_scenes=None, mosd_folds=10),
     "full": Size(scenes=440, folds=10, noise=10, instance_scenes=120, instances=5,
@@ -535,6 +535,9 @@ def decompose(ctx: Context) -> Outcome:
                 "rules per theory.")
     report.table(table, ["row", "examples", "accuracy", "precision", "recall",
                          "per class P/R/rules"])
+    return Outcome(report, results)
+
+
 def recursion(ctx: Context) -> Outcome:
     """The paper's Metagol experiment (:mod:`objcat.experiments.recursion`)."""
     from objcat.experiments import recursion as rec

@@ -76,6 +76,15 @@ class SceneConfig:
     """True: the camera's tilt is chosen to look at the floor objects, as a robot with
     its sensor on a mast or arm does: the angle down to one floor object (drawn at random),
     +-8 degrees, clipped to ``tilt_deg``. False: drawn from ``tilt_deg``."""
+    approach: bool = False
+    """True: the robot has driven up to the (first) floor object and stopped where all of
+    it is in view, as a robot approaching a staircase to climb it does: the object faces
+    the robot +- ``yaw_spread_deg``, straight ahead give or take a tenth of the field of
+    view, at the nearest distance at which its bounding box fills at most
+    :data:`APPROACH_FILL` of the field of view in both directions, plus up to
+    :data:`APPROACH_BACKOFF` m more (clipped to the sensor's range), and the camera's tilt
+    centres it vertically (``tilt_deg`` is not used). Nothing stands between: the other
+    floor objects and occluders are not drawn; floor clutter still is."""
 
 
 ARENA = SceneConfig(
@@ -98,7 +107,14 @@ stand 0.5-4 m away."""
 NIST_ARENA = replace(ARENA, catalogue="nist", **CAMERAS["mast"])
 """The experiments' arena (``objcat simulate nist-arena``): NIST elements seen from a mast
 camera; its records say family ``arena``, so ``objcat dataset build`` treats them alike."""
+CAMERAS["approach"] = {"camera_height": (0.7, 1.5), "approach": True, "any_yaw": 0.0}
+"""``approach``: the mast camera's heights, the robot stopped in front of one object so
+that all of it is in view (:attr:`SceneConfig.approach`)."""
 CONFIGS = {"arena": ARENA, "nist-arena": NIST_ARENA, "home": HOME}
+APPROACH_FILL = 0.85
+"""Largest share of the field of view (each direction) an approached object fills."""
+APPROACH_BACKOFF = 1.0
+"""The robot stops up to this much (m, uniform) farther than the nearest full view."""
 
 _MARGIN = 0.08  # free space kept around every footprint (m)
 _ROBOT = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])  # robot's footprint
@@ -264,9 +280,79 @@ def floor_object(config: SceneConfig, rng: np.random.Generator) -> SceneObject:
     return replace(obj, params={**obj.params, "instance": f"{name}/{k}"})
 
 
+def _view_span(obj: SceneObject, pose: np.ndarray, height: float) -> tuple[float, ...]:
+    """Elevation (lowest, highest) and bearing (smallest, largest) in radians of the
+    object's bounding-box corners seen from (0, 0, height)."""
+    hx, hy, top = obj.size[0] / 2, obj.size[1] / 2, obj.size[2]
+    corners = np.array([[x, y, z, 1.0] for x in (-hx, hx) for y in (-hy, hy)
+                        for z in (0.0, top)]) @ pose.T
+    ground = np.hypot(corners[:, 0], corners[:, 1])
+    elevation = np.arctan2(corners[:, 2] - height, ground)
+    bearing = np.arctan2(corners[:, 1], corners[:, 0])
+    return (float(elevation.min()), float(elevation.max()), float(bearing.min()),
+            float(bearing.max()))
+
+
+def approach_view(obj: SceneObject, rng: np.random.Generator, config: SceneConfig,
+                  sensor: SensorModel) -> tuple[np.ndarray, dict] | None:
+    """The object's pose and the camera (height, tilt, roll) of a robot that has driven up
+    to it and stopped where all of it is in view (:attr:`SceneConfig.approach`); None
+    when it does not fit inside the sensor's range."""
+    intr = sensor.intrinsics
+    half_h = math.atan2(intr.width / 2, intr.fx)
+    half_v = math.atan2(intr.height / 2, intr.fy)
+    height = _uniform(rng, config.camera_height)
+    roll = _uniform(rng, config.roll_deg)
+    bearing = rng.uniform(-0.1, 0.1) * half_h
+    yaw = bearing + rng.uniform(-1.0, 1.0) * math.radians(config.yaw_spread_deg)
+    backoff = rng.uniform(0.0, APPROACH_BACKOFF)
+    far = sensor.max_range - 0.6
+    for d in np.arange(0.5, far, 0.05):
+        pose = _pose(d * math.cos(bearing), d * math.sin(bearing), 0.0, yaw)
+        low, high, left, right = _view_span(obj, pose, height)
+        if (high - low <= 2 * APPROACH_FILL * half_v
+                and right - left <= 2 * APPROACH_FILL * half_h):
+            d = min(d + backoff + obj.size[0] / 2, far) - obj.size[0] / 2
+            pose = _pose(d * math.cos(bearing), d * math.sin(bearing), 0.0, yaw)
+            low, high, _, _ = _view_span(obj, pose, height)
+            tilt = -math.degrees((low + high) / 2)
+            return pose, {"height": height, "tilt_deg": tilt, "roll_deg": roll}
+    return None
+
+
+def _approach_scene(config: SceneConfig, sensor: SensorModel,
+                    rng: np.random.Generator) -> Scene:
+    """One floor object in full view of a robot stopped in front of it, floor clutter
+    around, the room behind (:attr:`SceneConfig.approach`)."""
+    intr = sensor.intrinsics
+    half_fov = math.atan2(intr.width / 2, intr.fx)
+    for _ in range(20):
+        obj = floor_object(config, rng)
+        view = approach_view(obj, rng, config, sensor)
+        if view is not None:
+            break
+    else:
+        raise ValueError(f"no {obj.class_name} fits the sensor's view within its range")
+    pose, camera = view
+    placed, taken = [Placed(obj, pose)], [footprint(obj, pose)]
+    distance = (1.0, float(np.linalg.norm(pose[:2, 3])) + obj.size[0])
+    for _ in range(_count(rng, config.clutter)):
+        clutter = clutter_object(rng, occluder=False)
+        spot = _place_on_floor(clutter, taken, rng, distance, half_fov, math.pi, 1.0)
+        if spot is not None:
+            taken.append(footprint(clutter, spot))
+            placed.append(Placed(clutter, spot))
+    room = room_mesh(placed, rng, sensor.max_range + 2.0, config.wall_probability)
+    return Scene(config.family, tuple(placed), room,
+                 camera_pose(camera["height"], camera["tilt_deg"], camera["roll_deg"]),
+                 camera)
+
+
 def generate_scene(config: SceneConfig, sensor: SensorModel,
                    rng: np.random.Generator) -> Scene:
     """Draw one scene: camera, tables with tabletop objects, floor objects, clutter, room."""
+    if config.approach:
+        return _approach_scene(config, sensor, rng)
     intr = sensor.intrinsics
     half_fov = math.atan2(intr.width / 2, intr.fx)
     far = min(config.distance[1], sensor.max_range - 0.6)
