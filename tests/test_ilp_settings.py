@@ -104,3 +104,32 @@ def test_settings_defaults_are_alephs():
     s = Settings()
     assert (s.depth, s.minscore, s.explore, s.caching, s.openlist, s.samplesize, s.good) == \
         (10, -1e10, False, False, float("inf"), 0, False)
+
+
+@pytest.mark.parametrize("cls", ["staircase", "box"])
+def test_caching_reuses_coverages_across_searches_and_changes_no_result(cls):
+    """set(caching, true): clauses met again in another seed's search are answered from
+    the cache (hits, fewer clauses proved than looked up) and the theory, its covers and
+    the node count stay exactly those without the cache."""
+    from objcat.ilp import synthetic
+
+    data = synthetic.generate(120, seed=3)
+    for changes in ({}, {"noise": 2}, {"samplesize": 3}):
+        problem = synthetic.problem(data, cls, clauselength=4, minpos=2, nodes=400,
+                                    **changes)
+        plain = induce(problem)
+        cached = induce(replace(problem, settings=replace(problem.settings, caching=True)))
+        assert [(r.clause, r.pos, r.neg) for r in cached.rules] == \
+            [(r.clause, r.pos, r.neg) for r in plain.rules]
+        assert cached.nodes == plain.nodes
+        assert plain.cache_hits == plain.cache_proofs == 0
+        assert cached.cache_hits > 0 and cached.cache_proofs > 0
+
+
+def test_caching_on_alephs_trains_with_samplesize():
+    problem = Problem.from_files(TRAINS, samplesize=3, caching=True)
+    theory = induce(problem)
+    assert [r.clause for r in theory.rules] == [TEXTBOOK]
+    assert theory.cache_hits > 0          # the three seeds' searches share short clauses
+    short = induce(replace(problem, settings=replace(problem.settings, cache_clauselength=1)))
+    assert short.cache_hits == short.cache_proofs == 0   # only the head: nothing cached

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from objcat.errors import InputError
+from objcat.ilp.cache import CoverCache
 from objcat.ilp.engine import INTERVAL, KnowledgeBase, Table, bin_centre
 from objcat.ilp.probes import (
     Rows,
@@ -151,7 +152,8 @@ class SearchResult:
 
 def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.ndarray,
            settings: Settings, on_node: Callable[[int], None] | None = None,
-           composites: dict | None = None) -> SearchResult:
+           composites: dict | None = None, cache: CoverCache | None = None,
+           ids: np.ndarray | None = None) -> SearchResult:
     """Branch-and-bound over clauses from ``bottom`` in ALEPH's open-list order
     (``settings.search``, see the module docstring), scored on ``examples``.
 
@@ -163,6 +165,9 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     prefix of its body. Sets of variables are bit masks here. ``on_node`` gets the
     number of nodes after each expansion. ``composites``: ``TableCache.composite``'s
     answers, shared by searches whose examples are a subset of the first one's.
+    ``cache`` (ALEPH's ``caching``, :mod:`objcat.ilp.cache`): children of at most
+    ``cache.max_length`` literals are counted from, or stored in, the coverage cache
+    (``ids``: the rows of ``examples`` among the cache's examples).
     """
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
@@ -219,9 +224,16 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
             continue
         clen = length + 1
         rules = (code, clen, maxlen, noise, minpos, minacc, float(best.score), budget - nodes)
-        verdict = tables.judge(body, children, rules)
+        cached = cache is not None and clen <= cache.max_length
+        verdict = None if cached else tables.judge(body, children, rules)
         if verdict is None:
-            counts = tables.child_counts(body, children)
+            if cached:
+                prefix = [lits[j].literal for j in body]
+                counts = cache.counts(kb, bottom.head, [prefix + [lits[k].literal]
+                                                        for k in kids],
+                                      examples, ids, is_pos)
+            else:
+                counts = tables.child_counts(body, children)
             top, keep, scores = _decide(counts, *rules, *((margin,) if margin else ()))
             pn, scores = counts.tolist(), scores.tolist()
             verdict = (top, *pn[max(top, 0)], [(i, scores[i], *pn[i]) for i in keep.tolist()])
@@ -283,6 +295,8 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
     composites: dict = {}     # valid for every search: their examples only shrink
     rng = np.random.default_rng(0)
     good: list[Rule] = []
+    cache = CoverCache(len(everything), settings.cache_clauselength) \
+        if settings.caching else None
     while remaining.any():
         left_ids = np.flatnonzero(remaining)
         seeds = [int(left_ids[0])]
@@ -301,7 +315,8 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
         for first in seeds:
             bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
             found = search(kb, bottom, everything[active], is_pos[active], settings,
-                           report if on_event is not None else None, composites)
+                           report if on_event is not None else None, composites,
+                           cache, np.flatnonzero(active))
             total_nodes += found.nodes
             if found.body is not None and found.score < settings.minscore:
                 found.body = None                  # ALEPH's minscore: not acceptable
@@ -327,7 +342,9 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
         rules.append(rule)
         if on_event is not None:
             on_event(InduceEvent(len(rules), int(remaining.sum()), len(pos), total_nodes, rule))
-    return Theory(problem.target, tuple(rules), nodes=total_nodes, good=tuple(good))
+    return Theory(problem.target, tuple(rules), nodes=total_nodes, good=tuple(good),
+                  cache_hits=cache.hits if cache else 0,
+                  cache_proofs=cache.proofs if cache else 0)
 
 
 def _bin_slots(body: Sequence) -> list[tuple[int, int]]:

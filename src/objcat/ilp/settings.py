@@ -33,6 +33,7 @@ class Settings:
     minscore: float = -1e10
     explore: bool = False
     caching: bool = False
+    cache_clauselength: int = 3
     openlist: float = float("inf")
     samplesize: int = 0
     good: bool = False
@@ -152,7 +153,7 @@ def coerce_setting(name: str, value, source: str):
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     lowest = {"i": 1, "clauselength": 1, "noise": 0, "minpos": 1, "nodes": 1,
-              "verbosity": 0, "depth": 1, "samplesize": 0}[name]
+              "verbosity": 0, "depth": 1, "samplesize": 0, "cache_clauselength": 1}[name]
     if not isinstance(value, int) or isinstance(value, bool) or not \
             lowest <= value <= MAX_INT_SETTING:  # the search counts in 32-bit integers
         raise InputError(source, f"set({name}) must be an integer from {lowest} to "

@@ -70,6 +70,10 @@ class Theory:
     good: tuple[Rule, ...] = ()
     """With ALEPH's ``set(good, true)``: every clause that became a search's best, with
     its counts on that search's examples (``goodfile`` writes them)."""
+    cache_hits: int = 0
+    """With ``set(caching, true)``: clause coverages answered from the cache
+    (:mod:`objcat.ilp.cache`), and ``cache_proofs`` those proved and stored."""
+    cache_proofs: int = 0
 
     @property
     def general_rules(self) -> tuple[Rule, ...]:
