@@ -1,6 +1,7 @@
 """The paper's angle-only data set (its Metagol experiment), made from simulated scans.
 
-Each object of a simulated arena scene becomes one example: the list of its segmented
+Each simulated arena scene shows one object, whole, as a robot that has driven up to it
+sees it (:data:`ANGLE_CAMERA`), and becomes one example: the list of its segmented
 planes ordered from the floor up (height of each plane's centroid in the world frame the
 simulator records; a robot knows it from its camera pose), with the ``angle/3`` facts
 between every two planes of the list and nothing else. A staircase's list then reads
@@ -56,9 +57,8 @@ class AngleData:
 
 ANGLE_BUILD = replace(ARENA_BUILD, description=DescriptionParams())
 """The arena build with the description this experiment was measured with (the sensor
-frame's 30-degree angle bins); its scenes likewise keep the low camera and the random
-object ranges (``camera="low", catalogue="random"``), which the arena defaults left in
-issue 19."""
+frame's 30-degree angle bins) and the random object ranges (``catalogue="random"``),
+which the arena defaults left in issue 19."""
 
 
 ANGLE_CAMERA = "approach"
