@@ -9,7 +9,8 @@ planes: fewer show no step structure) and every other object there, and are test
 the whole test part, staircases of 2-7 steps included, so recall per number of steps
 shows whether a rule reaches beyond the staircases it was trained on (the point of
 recursion). The noise bound and the share of positives MIL may leave unproved were
-chosen on seed 7's scenes (``NOISE``, ``UNCOVERED``).
+chosen on seed 7's scenes (``NOISE``, ``UNCOVERED``). The search is bounded by nodes only
+(no ``searchtime``), so a run gives the same programs on a loaded machine.
 """
 
 from __future__ import annotations
@@ -33,8 +34,10 @@ from objcat.ilp.metarules import LISTS, library
 from objcat.ilp.mil import learn
 from objcat.ilp.terms import Struct, format_term, make_list
 
-NOISE = 0.15
-"""Negatives a program may cover, as a share of the training negatives (tuned, seed 7)."""
+NOISE = 0.3
+"""Negatives a program may cover, as a share of the training negatives (tuned on seed 7's
+approach views: 0.25 and 0.3 gave the same accuracy, 0.3 the higher recall; at 0.15 no
+program within the bound exists and the search ran out of its budget)."""
 UNCOVERED = 0.1
 """Training positives MIL may leave unproved (share; tuned on seed 7)."""
 DEPTH = 30
@@ -71,7 +74,7 @@ def problem(kb: KnowledgeBase, data: AngleData, train: Sequence[int]) -> Problem
     pos = [examples[i] for i in train if trainable(data, i) is True]
     neg = [examples[i] for i in train if trainable(data, i) is False]
     settings = Settings(clauselength=4, noise=math.ceil(NOISE * len(neg)), depth=DEPTH,
-                        nodes=200_000, searchtime=60.0, minpos=2)
+                        nodes=200_000, minpos=2)   # a node budget, no clock: the same on any load
     return Problem(kb, pos, neg, MODES, settings)
 
 
