@@ -290,3 +290,60 @@ def test_evaluation_counts_matches_support_and_unlearned_objects():
     names, columns, counts = confusion([match], ["wall", "box"])
     assert names == ["wall", "box", "none"] and columns == ["wall", "box", "missed"]
     assert counts.tolist() == [[1, 0, 0], [1, 0, 0], [0, 2, 0]]
+
+
+def test_candidates_become_examples_labelled_by_their_overlap(frame):
+    from objcat.scene.candidate_examples import NEGATIVE, candidate_examples, label_candidates
+
+    _, _, _, pose, planes, truth = frame
+    candidates, _ = plane_set_candidates(planes, up_in_sensor(pose))
+    labels = label_candidates(planes, candidates, truth)
+    ids = truth.object_ids
+    for cand, label in zip(candidates, labels, strict=True):
+        ious = {oid: _iou(planes, cand.members, ids, oid) for oid in (2, 3)}
+        expected = [truth.classes[o] for o, v in ious.items() if v >= 0.5] or [NEGATIVE]
+        assert label == expected[0]
+    assert {"staircase", "box", NEGATIVE} <= set(labels)
+    examples = candidate_examples("s", planes, truth, pose, 0.05)
+    assert len(examples) == len(candidates)  # the floor is no candidate: none dropped
+    assert [e.planes for e in examples] == [
+        tuple(sorted(planes[k].index for k in c.members)) for c in candidates]
+    assert {e.source for e in examples} == {"candidate"}
+    renamed = label_candidates(planes, candidates, truth, {"box": "crate"}, ("staircase",))
+    assert "crate" in renamed and "staircase" not in renamed  # skipped class: negative
+
+
+def test_dataset_build_from_candidates_trains_as_detect_tests(frame, tmp_path, capsys):
+    from objcat.relational.aleph import split_one_vs_rest
+    from objcat.relational.dataset import load_dataset
+    from objcat.scene.candidate_examples import NEGATIVE
+
+    folder, *_ = frame
+    out = tmp_path / "ds"
+    assert main(["dataset", "build", str(folder), "--out", str(out), "--examples",
+                 "candidates", "--json"]) == 0
+    capsys.readouterr()
+    dataset, facts = load_dataset(out)
+    assert {e.source for e in dataset.examples} == {"candidate"}
+    assert {"staircase", "box", NEGATIVE} <= set(dataset.classes)
+    pos, neg = split_one_vs_rest(dataset, "staircase")
+    assert pos and any(e.cls == NEGATIVE for e in neg)  # non-objects are negatives
+    both = tmp_path / "both"
+    assert main(["dataset", "build", str(folder), "--out", str(both), "--examples",
+                 "both", "--json"]) == 0
+    merged, _ = load_dataset(both)
+    sets = [(e.scene, e.planes) for e in merged.examples if e.source != "subset"]
+    assert len(sets) == len(set(sets))  # a ground-truth set is not a candidate again
+    assert {e.source for e in merged.examples} >= {"ground_truth", "candidate"}
+
+
+def test_detector_describes_planes_with_the_clouds_pose(frame):
+    from objcat.io import read_cloud
+    from objcat.scene.detect import description_pose
+
+    _, path, *_ = frame
+    cloud = read_cloud(path)
+    assert not np.allclose(cloud.pose, np.eye(4))  # the simulator writes the viewpoint
+    assert description_pose(cloud, None) is cloud.pose
+    other = np.eye(4)
+    assert description_pose(cloud.with_(pose=np.eye(4)), other) is other

@@ -48,6 +48,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="also make examples of the support surfaces (table, floor)")
     build.add_argument("--aleph", action="store_true",
                        help="also write the ALEPH files to DATASET/aleph")
+    build.add_argument("--examples", choices=("ground_truth", "candidates", "both"),
+                       default="ground_truth",
+                       help="ground_truth: each object's planes (default); candidates: "
+                            "objcat detect's plane-set candidates of each scan, labelled "
+                            "by IoU >= 0.5 with an object (others are class 'none', a "
+                            "negative of every class): rules for objcat detect, trained "
+                            "as it tests; both: the two together")
     build.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_execution_arguments(build)
     build.set_defaults(func=run_build)
@@ -149,7 +156,8 @@ def build_options(args: argparse.Namespace, files: list[Path]):  # noqa: ANN201
     return replace(base, segmentation=PRESETS[preset],
                    description=description_params(args.params, base.description, args),
                    step_subsets=not args.no_step_subsets,
-                   support_examples=args.support_examples)
+                   support_examples=args.support_examples,
+                   examples=getattr(args, "examples", "ground_truth"))
 
 
 def run_build(args: argparse.Namespace) -> int:

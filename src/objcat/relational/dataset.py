@@ -51,6 +51,11 @@ DATASET_ENTRIES = (EXAMPLES_FILE, FACTS_FILE, ALEPH_FOLDER)
 """What a build writes; anything else in an existing dataset folder is carried over."""
 PARTS_SUFFIX = ".parts.npz"
 PLANE_SOURCES = ("segmented", "oracle")
+EXAMPLE_SOURCES = ("ground_truth", "candidates", "both")
+"""What a build's examples are: each object's planes (``ground_truth``), the detector's
+plane-set candidates labelled from ground truth (``candidates``:
+:mod:`objcat.scene.candidate_examples`; rules learned from them are trained as
+``objcat detect`` tests them), or both."""
 
 
 def parts_path(path: str | os.PathLike[str]) -> Path:
@@ -99,6 +104,10 @@ class BuildOptions:
     """``segmented``: the planes the region growing finds; ``oracle``: every surface part
     of the simulator (``<scene>.parts.npz`` beside the scene file) fitted as one plane,
     the perfect segmentation, to measure what the description and learner reach."""
+    examples: str = "ground_truth"
+    """One of :data:`EXAMPLE_SOURCES`."""
+    min_iou: float = 0.5
+    """``candidates``: the IoU with an object that makes a candidate its positive."""
 
     def __post_init__(self) -> None:
         if self.min_steps < 1:
@@ -106,6 +115,9 @@ class BuildOptions:
         if self.planes not in PLANE_SOURCES:
             raise InputError("planes", f"must be one of {', '.join(PLANE_SOURCES)}, got "
                              f"{self.planes!r}")
+        if self.examples not in EXAMPLE_SOURCES:
+            raise InputError("examples", f"must be one of {', '.join(EXAMPLE_SOURCES)}, "
+                             f"got {self.examples!r}")
 
 
 @dataclass(frozen=True)
@@ -241,10 +253,27 @@ def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneExa
     """Segment, describe and label one scene file (a task for the executor)."""
     path, number, key = item
     planes, facts, truth, (segment_ms, describe_ms) = analyse_scene_file(path, number, options)
-    examples = scene_examples(key, planes, truth, options)
+    examples = [] if options.examples == "candidates" else \
+        scene_examples(key, planes, truth, options)
+    if options.examples != "ground_truth":
+        given = {e.planes for e in examples}  # "both": a set keeps its ground-truth label
+        examples += [e for e in scan_candidate_examples(key, path, planes, truth, options)
+                     if e.planes not in given]
     assigned = len(plane_owners(planes, truth.object_ids))
     return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), assigned,
                        segment_ms, describe_ms)
+
+
+def scan_candidate_examples(key: str, path: str, planes: Sequence[Plane], truth: GroundTruth,
+                            options: BuildOptions) -> list[Example]:
+    """The detector's candidates of one scan as examples, formed with the pose the
+    detector gets (the scene's record) and the description's adjacency gap."""
+    from objcat.scene.candidate_examples import candidate_examples  # the detector's stage
+    from objcat.scenes.record import camera_pose
+
+    return candidate_examples(key, planes, truth, camera_pose(path),
+                              options.description.adjacency_gap, dict(options.rename),
+                              options.skip_classes, options.min_iou)
 
 
 def write_dataset(out: Path, dataset: ExampleSet, facts: FactBase) -> None:

@@ -31,7 +31,9 @@ from objcat.io.files import read_json
 
 FORMAT = "objcat-examples"
 VERSION = 1
-SOURCES = ("ground_truth", "user", "subset")
+SOURCES = ("ground_truth", "user", "subset", "candidate")
+"""candidate: a plane-set candidate of the detector labelled from ground truth
+(:mod:`objcat.scene.candidate_examples`)."""
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.geometry.plane import Plane
 from objcat.relational.describe import describe
+from objcat.relational.frame import up_from_pose
 from objcat.scene.classify import SCAN, RulesClassifier
 from objcat.scene.plane_sets import PlaneSet, PlaneSetParams, plane_set_candidates, up_in_sensor
 from objcat.scene.rule_scores import (
@@ -79,6 +80,16 @@ def hull_points(planes: Sequence[Plane]) -> np.ndarray:
     return np.concatenate(parts).astype(np.float64)
 
 
+def description_pose(cloud: Cloud, pose: np.ndarray | None) -> np.ndarray | None:
+    """The pose a frame's planes are described with: the cloud's own (PCD viewpoint),
+    as ``objcat dataset build`` describes training scans, else the pose given. Without
+    it the gravity frame falls back to the floor plane, or to the sensor frame when no
+    floor is in view: facts the rules never saw in training."""
+    if up_from_pose(cloud.pose) is not None:
+        return cloud.pose
+    return pose
+
+
 def plane_box(points: np.ndarray, floor: Plane | None) -> OrientedBox:
     """The detection's box from its points (or their hulls' vertices): standing on the
     floor when there is one, else axis-aligned in the sensor frame."""
@@ -121,24 +132,27 @@ class PlaneSetDetector:
         start = time.perf_counter()
         planes = self.segment(cloud)
         segmented = time.perf_counter()
-        result = self.detect_planes(cloud.flat(), planes, up_in_sensor(pose))
+        result = self.detect_planes(cloud.flat(), planes, up_in_sensor(pose),
+                                    pose=description_pose(cloud, pose))
         result.timings_ms["segment"] = 1000 * (segmented - start)
         result.timings_ms["total"] = 1000 * (time.perf_counter() - start)
         return result
 
     def detect_planes(self, points: np.ndarray, planes: Sequence[Plane], up: np.ndarray,
                       candidates: Sequence[PlaneSet] | None = None,
-                      scorer: Callable[[Sequence[PlaneSet]], list[Verdict]] | None = None
-                      ) -> PlaneDetections:
+                      scorer: Callable[[Sequence[PlaneSet]], list[Verdict]] | None = None,
+                      pose: np.ndarray | None = None) -> PlaneDetections:
         """Detections among already segmented ``planes`` of the (N, 3) ``points``.
         ``candidates`` / ``scorer`` replace the plane-set candidates or the rules (the
-        oracles that decompose the loss, :mod:`objcat.scene.oracle`)."""
+        oracles that decompose the loss, :mod:`objcat.scene.oracle`); ``pose``: the
+        sensor-to-world pose the description's gravity frame takes up from, as the
+        dataset builder gives it (:func:`description_pose`)."""
         t0 = time.perf_counter()
         planes = list(planes)
         found, floor = plane_set_candidates(planes, up, self.params)
         candidates = found if candidates is None else list(candidates)
         t1 = time.perf_counter()
-        facts = describe(planes, self.rules.description)
+        facts = describe(planes, self.rules.description, pose)
         kb = knowledge_base(facts, self.rules.theories)
         t2 = time.perf_counter()
         ids = [[planes[k].id for k in c.members] for c in candidates]

@@ -80,6 +80,7 @@ def run_frame(detector, path: Path, args: argparse.Namespace, classes: list[str]
     from objcat.console import to_json
     from objcat.io import read_cloud
     from objcat.io.atomic import atomic_write_text
+    from objcat.scene.detect import description_pose
     from objcat.scene.detect_eval import match_frame
     from objcat.scene.detect_render import render_detections
     from objcat.scene.oracle import perfect_scorer, truth_candidates
@@ -102,7 +103,8 @@ def run_frame(detector, path: Path, args: argparse.Namespace, classes: list[str]
         scorer = (perfect_scorer(planes, truth, detector.classes, mapping)
                   if args.oracle != "candidates" else None)
         result = detector.detect_planes(cloud.flat(), planes, up, candidates=given,
-                                        scorer=scorer)
+                                        scorer=scorer,
+                                        pose=description_pose(cloud, camera_pose(path)))
     frame = {"file": str(path), **result.to_dict()}
     atomic_write_text(args.out / f"{path.stem}.json", to_json(frame) + "\n")
     if not args.no_pictures and (cloud.is_organized or cloud.intrinsics is not None):

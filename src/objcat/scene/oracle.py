@@ -18,11 +18,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-import numpy as np
-
 from objcat.geometry.plane import Plane
 from objcat.relational.dataset import plane_owners
 from objcat.relational.truth import GroundTruth
+from objcat.scene.candidate_examples import best_matches
 from objcat.scene.plane_sets import PlaneSet
 from objcat.scene.rule_scores import Verdict
 
@@ -45,8 +44,6 @@ def perfect_scorer(planes: Sequence[Plane], truth: GroundTruth, classes: Sequenc
     by the object it overlaps best, when that overlap is at least ``min_iou`` and the
     object's class is one of ``classes`` (after ``class_map``; the scorer answers with
     the first of ``classes`` that maps to it)."""
-    ids = truth.object_ids
-    sizes = np.bincount(ids)
     class_map = class_map or {}
     answer = {}
     for cls in classes:
@@ -54,16 +51,11 @@ def perfect_scorer(planes: Sequence[Plane], truth: GroundTruth, classes: Sequenc
 
     def score(candidates: Sequence[PlaneSet]) -> list[Verdict]:
         out = []
-        for cand in candidates:
-            idx = np.concatenate([planes[k].indices for k in cand.members])
-            inter = np.bincount(ids[idx], minlength=len(sizes))
-            iou = inter / np.maximum(len(idx) + sizes - inter, 1)
-            iou[0] = 0.0
-            oid = int(np.argmax(iou))
+        for oid, iou in best_matches(planes, candidates, truth.object_ids):
             cls = class_map.get(truth.classes.get(oid, ""), truth.classes.get(oid, ""))
-            if iou[oid] >= min_iou and oid not in truth.support and cls in answer:
+            if iou >= min_iou and oid not in truth.support and cls in answer:
                 name = answer[cls]
-                out.append(Verdict(name, float(iou[oid]), {name: float(iou[oid])}, {}))
+                out.append(Verdict(name, iou, {name: iou}, {}))
             else:
                 out.append(Verdict(None, 0.0, {}, {}))
         return out
