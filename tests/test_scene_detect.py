@@ -347,3 +347,27 @@ def test_detector_describes_planes_with_the_clouds_pose(frame):
     assert description_pose(cloud, None) is cloud.pose
     other = np.eye(4)
     assert description_pose(cloud.with_(pose=np.eye(4)), other) is other
+
+
+def _patch(normal, height, n, index):
+    """A square plane patch of n x n points, centre at ``height`` along z, normal tilted."""
+    from objcat.geometry.plane import plane_from_points
+
+    u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    a = np.cross(normal, [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(normal, a)
+    pts = (u.reshape(-1, 1) - 0.5) * a + (v.reshape(-1, 1) - 0.5) * b + [0, 0, height]
+    return plane_from_points(pts, np.arange(n * n) + 10000 * index, index, 0)
+
+
+def test_the_floor_is_the_lowest_large_upward_plane_not_a_ramps_slope():
+    up = np.array([0.0, 0.0, 1.0])
+    slope = [0.0, np.sin(np.radians(15)), np.cos(np.radians(15))]
+    # the sensor at the origin, 1 m above the floor (normals face it)
+    ramp, floor, tread = _patch(slope, -0.8, 40, 0), _patch(up, -1.0, 25, 1), \
+        _patch(up, -0.6, 30, 2)
+    assert find_floor([ramp, floor, tread], up) == [1]  # 625 points, 39 % of the ramp's
+    small = _patch(up, -1.0, 15, 1)  # 225 points, 14 %: a sliver of floor is no floor
+    assert find_floor([ramp, small, tread], up) == [0]

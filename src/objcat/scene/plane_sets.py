@@ -5,7 +5,9 @@ in a rescue arena the objects are the scene's structure (walls, ramps, stairs), 
 candidate is a set of planes, as the relational learner's examples are:
 
 1. **Floor.** The largest plane whose normal lies within ``floor_angle_deg`` (30) of the
-   up direction (the robot's pose where known, else the camera's -y axis) is the floor
+   up direction (the robot's pose where known, else the camera's -y axis), at the
+   lowest level of such planes holding at least a quarter of the largest one's points
+   (a ramp's slope may be larger than the floor in view, but stands on it), is the floor
    and takes part in no candidate (nor does any other plane coplanar with it at the
    floor's level: the floor often breaks into pieces).
 2. **Adjacency.** Two planes are adjacent when their bounding boxes come within
@@ -47,6 +49,8 @@ CAMERA_UP = np.array([0.0, -1.0, 0.0])
 class PlaneSetParams:
     """floor_angle_deg: largest angle between the floor's normal and up. floor_level_m:
     other planes parallel to the floor within this height of it are floor too.
+    floor_share: upward planes with at least this share of the largest one's points
+    compete for the floor, the lowest wins (a ramp's slope lies above the floor).
     gap: adjacency tolerance (m; the description's ``adjacency_gap``). horizontal_deg /
     vertical_deg: a tread's normal within this angle of up, a riser's within this
     angle of horizontal. parallel_deg / rise_m / run_m: the parts of a run are parallel
@@ -58,6 +62,7 @@ class PlaneSetParams:
 
     floor_angle_deg: float = 30.0
     floor_level_m: float = 0.05
+    floor_share: float = 0.25
     gap: float = 0.05
     horizontal_deg: float = 20.0
     vertical_deg: float = 20.0
@@ -93,8 +98,11 @@ def _cos_up(planes: Sequence[Plane], up: np.ndarray) -> np.ndarray:
 
 def find_floor(planes: Sequence[Plane], up: np.ndarray,
                params: PlaneSetParams = PlaneSetParams()) -> list[int]:
-    """Positions of the floor's planes: the largest plane facing up within the angle,
-    and the planes parallel to it at its level (empty when no plane qualifies)."""
+    """Positions of the floor's planes: the largest plane facing up within the angle
+    at the lowest level such a plane of at least ``floor_share`` of the largest one's
+    points reaches, and the planes parallel to it at its level (empty when no plane
+    qualifies). The level matters on ramps: a ramp's 15 degree slope seen from a mast
+    camera is often the largest upward plane in view, above the floor it stands on."""
     if not planes:
         return []
     cos_up = _cos_up(planes, up)  # normals face the sensor; a floor below it faces up
@@ -102,7 +110,12 @@ def find_floor(planes: Sequence[Plane], up: np.ndarray,
     facing = np.flatnonzero(cos_up >= limit)
     if not len(facing):
         return []
-    floor = int(facing[np.argmax([planes[k].count for k in facing])])
+    counts = np.array([planes[k].count for k in facing])
+    large = facing[counts >= params.floor_share * counts.max()]
+    heights = np.array([float(np.dot(planes[k].centroid, up)) for k in large])
+    lowest = heights.min()
+    level_ok = large[heights <= lowest + params.floor_level_m]
+    floor = int(level_ok[np.argmax([planes[k].count for k in level_ok])])
     level = float(np.dot(planes[floor].centroid, up))
     return [int(k) for k in facing
             if k == floor or abs(float(np.dot(planes[k].centroid, up)) - level)
