@@ -7,10 +7,11 @@ gives them. Each frame runs ``--repeats`` times after one warm-up pass; the time
 CPU time of this thread (``time.thread_time``: one core, no waiting for a busy one).
 Prints one JSON line per stage (median ms per frame) and one with the total.
 
-    objcat simulate arena --scenes 220 --seed 11 --out TRAIN
-    objcat dataset build TRAIN --out DS --preset kinect-far
-    objcat learn DS --class C --i 2 --clauselength 6 --minpos 2 --nodes 1000 --out C.pl
-    objcat simulate arena --scenes 10 --seed 12 --out SCANS
+    objcat simulate nist-arena --scenes 220 --seed 11 --out TRAIN
+    objcat dataset build TRAIN --out DS
+    objcat learn DS --class C --i 2 --clauselength 6 --minpos 3 --noise 10 --nodes 1000 \
+        --out C.pl
+    objcat simulate nist-arena --scenes 10 --seed 12 --out SCANS
     .venv/bin/python benchmarks/detect.py SCANS --rules-dataset DS --rules staircase.pl ...
 """
 
@@ -29,7 +30,7 @@ runtime.configure()  # numba's threads and layer, before a stage imports numba
 
 from objcat.io import read_cloud  # noqa: E402
 from objcat.scene.classify import RulesClassifier  # noqa: E402
-from objcat.scene.detect import PlaneSetDetector  # noqa: E402
+from objcat.scene.detect import PlaneSetDetector, description_pose  # noqa: E402
 from objcat.scene.plane_sets import up_in_sensor  # noqa: E402
 from objcat.scenes.record import camera_pose  # noqa: E402
 
@@ -46,16 +47,18 @@ def main() -> None:
     frames = []
     for path in sorted(args.scans.glob("*.pcd"))[: args.frames]:
         cloud = read_cloud(path)
-        frames.append((cloud.flat(), detector.segment(cloud), up_in_sensor(camera_pose(path))))
-    for points, planes, up in frames:  # warm-up
-        detector.detect_planes(points, planes, up)
+        pose = camera_pose(path)
+        frames.append((cloud.flat(), detector.segment(cloud), up_in_sensor(pose),
+                       description_pose(cloud, pose)))
+    for points, planes, up, pose in frames:  # warm-up
+        detector.detect_planes(points, planes, up, pose=pose)
     stages: dict[str, list[float]] = {}
     totals, counts = [], []
-    for points, planes, up in frames:
+    for points, planes, up, pose in frames:
         best = []
         for _ in range(args.repeats):
             start = time.thread_time()
-            result = detector.detect_planes(points, planes, up)
+            result = detector.detect_planes(points, planes, up, pose=pose)
             best.append(1000 * (time.thread_time() - start))
         totals.append(float(np.median(best)))
         counts.append((len(planes), len(result.candidates)))
