@@ -10,9 +10,12 @@ as correct when its rule-based class is its ground-truth class (no covering rule
 ``unknown``, wrong). With ``--planes`` the same rules also name ``objcat detect``'s
 plane-set candidates (the table taken as the floor). With ``--db`` the same candidates
 are also classified by the model database alone and by both (the database's classes
-mapped to mOSD's, scores averaged).
+mapped to mOSD's, scores averaged). With ``--truth`` the same rules also name the
+held-out scenes' ground-truth plane sets (each object's planes, the dataset builder's
+examples): the rule side alone, to decompose the loss.
 
     .venv/bin/python benchmarks/scene_rules_cv.py [--folds 4] [--db out/bench/mosd.db] [--planes]
+                                                  [--truth]
 
 Prints one JSON line per fold and classifier, and the totals.
 """
@@ -97,6 +100,24 @@ def score_planes(detector: PlaneSetDetector, files: list[Path]) -> dict[str, lis
     return counts
 
 
+def score_truth(rules: RulesClassifier, files: list[Path], work: Path) -> dict[str, list[int]]:
+    """The same counts for the ground-truth plane sets of ``files`` (every one counts as
+    extracted): the rules' own loss, whatever the candidates."""
+    from objcat.relational.dataset import load_dataset
+    from objcat.scene.rule_scores import knowledge_base, score_candidates
+
+    build_dataset(files, work / "truth", BuildOptions())
+    dataset, facts = load_dataset(work / "truth")
+    examples = [e for e in dataset.examples if e.cls in CLASSES and e.source != "subset"]
+    kb = knowledge_base(facts, rules.theories)
+    verdicts = score_candidates(kb, rules.theories, [dataset.plane_ids(e) for e in examples])
+    counts = {c: [0, 0] for c in CLASSES}
+    for example, verdict in zip(examples, verdicts, strict=True):
+        counts[example.cls][0] += 1
+        counts[example.cls][1] += verdict.cls == example.cls
+    return counts
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mosd", type=Path, default=DATA / "mosd" / "learn")
@@ -106,6 +127,8 @@ def main() -> None:
                         "combined with the rules (benchmarks/scene_eval.py builds one)")
     parser.add_argument("--planes", action="store_true", help="also score the rules on "
                         "plane-set candidates (objcat detect)")
+    parser.add_argument("--truth", action="store_true", help="also score the rules on the "
+                        "held-out scenes' ground-truth plane sets")
     args = parser.parse_args()
     fold = folds_of(args.mosd, args.folds)
     extractor = CandidateExtractor(tolerance=args.tolerance)
@@ -125,8 +148,11 @@ def main() -> None:
                                                class_map=MOSD_CLASS_MAP)
             if args.planes:
                 setups["planes"] = PlaneSetDetector(rules)
+            if args.truth:
+                setups["truth"] = rules
             for name, pipeline in setups.items():
                 counts = (score_planes(pipeline, test) if name == "planes"
+                          else score_truth(pipeline, test, Path(tmp)) if name == "truth"
                           else score(pipeline, test))
                 for cls, (n, ok) in counts.items():
                     total = totals.setdefault(name, {}).setdefault(cls, [0, 0])
