@@ -29,9 +29,9 @@ from objcat import runtime  # noqa: E402
 runtime.configure()  # numba's threads and layer, before a stage imports numba
 
 from objcat.io import read_cloud  # noqa: E402
+from objcat.relational.plane_sets import up_in_sensor  # noqa: E402
 from objcat.scene.classify import RulesClassifier  # noqa: E402
 from objcat.scene.detect import PlaneSetDetector, description_pose  # noqa: E402
-from objcat.scene.plane_sets import up_in_sensor  # noqa: E402
 from objcat.scenes.record import camera_pose  # noqa: E402
 
 

@@ -20,8 +20,8 @@ from objcat.io.atomic import atomic_write_text
 from objcat.io.pcd import write_pcd
 from objcat.relational.dataset import plane_owners
 from objcat.relational.describe import describe
+from objcat.relational.plane_sets import find_floor, plane_set_candidates, up_in_sensor
 from objcat.relational.truth import scene_truth
-from objcat.scene.plane_sets import find_floor, plane_set_candidates, up_in_sensor
 from objcat.scene.rule_scores import knowledge_base, resolve_overlaps, score_candidates
 from objcat.segment import KINECT_FAR_PARAMS, segment_planes
 
@@ -293,7 +293,7 @@ def test_evaluation_counts_matches_support_and_unlearned_objects():
 
 
 def test_candidates_become_examples_labelled_by_their_overlap(frame):
-    from objcat.scene.candidate_examples import NEGATIVE, candidate_examples, label_candidates
+    from objcat.relational.candidate_examples import NEGATIVE, candidate_examples, label_candidates
 
     _, _, _, pose, planes, truth = frame
     candidates, _ = plane_set_candidates(planes, up_in_sensor(pose))
@@ -315,8 +315,8 @@ def test_candidates_become_examples_labelled_by_their_overlap(frame):
 
 def test_dataset_build_from_candidates_trains_as_detect_tests(frame, tmp_path, capsys):
     from objcat.relational.aleph import split_one_vs_rest
+    from objcat.relational.candidate_examples import NEGATIVE
     from objcat.relational.dataset import load_dataset
-    from objcat.scene.candidate_examples import NEGATIVE
 
     folder, *_ = frame
     out = tmp_path / "ds"

@@ -47,7 +47,7 @@ from objcat.relational.examples import Example, ExampleSet, load_examples, save_
 from objcat.relational.facts import FactBase, read_facts
 from objcat.relational.params import GRIDS, DescriptionParams
 from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
-from objcat.scenes.record import find_record
+from objcat.scenes.record import camera_pose, find_record
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, SegmentationParams
 
 EXAMPLES_FILE = "examples.json"
@@ -60,7 +60,7 @@ PLANE_SOURCES = ("segmented", "oracle")
 EXAMPLE_SOURCES = ("ground_truth", "candidates", "both")
 """What a build's examples are: each object's planes (``ground_truth``), the detector's
 plane-set candidates labelled from ground truth (``candidates``:
-:mod:`objcat.scene.candidate_examples`; rules learned from them are trained as
+:mod:`objcat.relational.candidate_examples`; rules learned from them are trained as
 ``objcat detect`` tests them), or both."""
 
 
@@ -303,8 +303,7 @@ def scan_candidate_examples(key: str, path: str, planes: Sequence[Plane], truth:
                             options: BuildOptions) -> list[Example]:
     """The detector's candidates of one scan as examples, formed with the pose the
     detector gets (the scene's record) and the description's adjacency gap."""
-    from objcat.scene.candidate_examples import candidate_examples  # the detector's stage
-    from objcat.scenes.record import camera_pose
+    from objcat.relational.candidate_examples import candidate_examples  # SciPy: not at start-up
 
     return candidate_examples(key, planes, truth, camera_pose(path),
                               options.description.adjacency_gap, dict(options.rename),

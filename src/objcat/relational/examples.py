@@ -33,7 +33,7 @@ FORMAT = "objcat-examples"
 VERSION = 1
 SOURCES = ("ground_truth", "user", "subset", "candidate")
 """candidate: a plane-set candidate of the detector labelled from ground truth
-(:mod:`objcat.scene.candidate_examples`)."""
+(:mod:`objcat.relational.candidate_examples`)."""
 
 
 @dataclass(frozen=True)

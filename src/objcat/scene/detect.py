@@ -3,7 +3,7 @@
 The frame is segmented into planes with the rules' dataset parameters and every plane is
 described exactly as the learner's examples were (:mod:`objcat.relational.describe`,
 the dataset's bins); the plane adjacency graph without the floor gives the candidates
-(:mod:`objcat.scene.plane_sets`), every class's theory scores every candidate
+(:mod:`objcat.relational.plane_sets`), every class's theory scores every candidate
 (:mod:`objcat.scene.rule_scores`), and the best disjoint candidates become detections,
 each with the rule that named it.
 """
@@ -21,8 +21,13 @@ from objcat.errors import InputError
 from objcat.geometry.plane import Plane
 from objcat.relational.describe import describe
 from objcat.relational.frame import up_from_pose
+from objcat.relational.plane_sets import (
+    PlaneSet,
+    PlaneSetParams,
+    plane_set_candidates,
+    up_in_sensor,
+)
 from objcat.scene.classify import SCAN, RulesClassifier
-from objcat.scene.plane_sets import PlaneSet, PlaneSetParams, plane_set_candidates, up_in_sensor
 from objcat.scene.rule_scores import (
     Verdict,
     knowledge_base,

@@ -80,11 +80,11 @@ def run_frame(detector, path: Path, args: argparse.Namespace, classes: list[str]
     from objcat.console import to_json
     from objcat.io import read_cloud
     from objcat.io.atomic import atomic_write_text
+    from objcat.relational.plane_sets import up_in_sensor
     from objcat.scene.detect import description_pose
     from objcat.scene.detect_eval import match_frame
     from objcat.scene.detect_render import render_detections
     from objcat.scene.oracle import perfect_scorer, truth_candidates
-    from objcat.scene.plane_sets import up_in_sensor
     from objcat.scene.render import save_png
     from objcat.scenes.record import camera_pose
 

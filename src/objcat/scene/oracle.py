@@ -19,10 +19,10 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 from objcat.geometry.plane import Plane
+from objcat.relational.candidate_examples import best_matches
 from objcat.relational.dataset import plane_owners
+from objcat.relational.plane_sets import PlaneSet
 from objcat.relational.truth import GroundTruth
-from objcat.scene.candidate_examples import best_matches
-from objcat.scene.plane_sets import PlaneSet
 from objcat.scene.rule_scores import Verdict
 
 ORACLES = ("candidates", "rules", "both")

@@ -3,7 +3,7 @@ tests.
 
 The ground-truth examples of ``objcat dataset build`` are each object's planes; at
 detection time the same rules are applied to the plane-set candidates of
-:mod:`objcat.scene.plane_sets` (connected groups, neighbourhoods, single planes, runs),
+:mod:`objcat.relational.plane_sets` (connected groups, neighbourhoods, single planes, runs),
 most of which are not objects: a wall with the box against it, one riser of a
 staircase, a ramp's side face. A theory learned only from objects never saw those, so
 nothing taught it to reject them. Here every candidate of a training scan is an
@@ -30,8 +30,13 @@ import numpy as np
 
 from objcat.geometry.plane import Plane
 from objcat.relational.examples import Example
+from objcat.relational.plane_sets import (
+    PlaneSet,
+    PlaneSetParams,
+    plane_set_candidates,
+    up_in_sensor,
+)
 from objcat.relational.truth import GroundTruth
-from objcat.scene.plane_sets import PlaneSet, PlaneSetParams, plane_set_candidates, up_in_sensor
 
 NEGATIVE = "none"
 """The class of a candidate that is no object of a learned class: a negative of every
