@@ -313,6 +313,44 @@ def test_simulated_home_scene_second_pass_finds_tables():
     assert on_tables  # and objects were found on them
 
 
+def _home_extraction(seed: int, index: int):
+    """(candidates' object-id IoUs per table, the frame's object ids, record, result) of
+    one simulated home scene."""
+    from objcat.scene.evaluate import overlaps
+    from objcat.scenes.generate import simulate_scene
+    from objcat.sensors.presets import get_sensor
+
+    rendering, record = simulate_scene("home", get_sensor("kinect"), seed, index)
+    robot = RobotGeometry.from_pose(np.asarray(record["camera"]["pose"]))
+    result = CandidateExtractor().extract(rendering.cloud, robot)
+    ids = (rendering.cloud.labels.reshape(-1) // 10).astype(np.int64)
+    iou, _ = overlaps(ids, [c.indices for c in result.candidates])
+    return iou, ids, record, result
+
+
+def test_pedestal_tables_are_one_candidate_each():
+    # seed 1 scene 2: two round pedestal tables whose tops float over their columns
+    # (separate clusters) and whose foot plates are large enough to look like supports
+    iou, ids, record, result = _home_extraction(1, 2)
+    tables = [o["labels"][0] // 10 for o in record["objects"] if o["class"] == "table"]
+    assert len(tables) == 2
+    for t in tables:
+        assert iou[:, t].max() >= 0.85  # top, column and foot in one candidate
+        assert np.sort(iou[:, t])[-2] < 0.1  # and no second piece of it
+    own = {p.id: int(np.bincount(ids[p.indices]).argmax()) for p in result.supports}
+    for cand in result.candidates:  # no table stands on its own top or foot
+        assert own[cand.support] != int(np.bincount(ids[cand.indices]).argmax())
+
+
+def test_office_chair_seat_joins_its_base():
+    # seed 1 scene 11: two office chairs seen from behind, the gas lift too thin to join
+    # the seat and backrest to the star base; a bowl on a table seen edge-on floats
+    iou, _, record, _ = _home_extraction(1, 11)
+    for obj in record["objects"]:
+        if obj["class"] in ("office_chair", "bowl"):
+            assert iou[:, obj["labels"][0] // 10].max() >= 0.5, obj["class"]
+
+
 # ------------------------------------------------------------------------ evaluation
 def test_evaluation_counts():
     from objcat.scene.pipeline import Detection, SceneResult

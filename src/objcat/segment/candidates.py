@@ -139,6 +139,7 @@ class Extraction:
 
 
 SEGMENTERS = ("clusters", "patches")
+FLOATING = "not touching its support plane"
 
 
 class CandidateExtractor:
@@ -177,6 +178,16 @@ class CandidateExtractor:
                       joined surface patches (:mod:`objcat.segment.patches`; organized
                       clouds only, an unorganized cloud keeps its clusters).
     grouper:          the :class:`PatchGrouper` (default parameters when None).
+    join_margin, join_fraction: reassembly: a part below a floating part (or under a
+                      table's top) joins it when this fraction of its points projects
+                      into the upper part's footprint widened by the margin (metres).
+    join_slack:       reassembly: how far the lower part may reach above the upper's
+                      bottom (metres).
+    leg_width:        reassembly: under a table's top only parts at most this wide
+                      (their box's second side) join: legs, not objects under it.
+    min_support_height: second pass: a further support plane lies at least this high
+                      above its parent (a pedestal's foot plate is part of the table).
+
     segmentation:     plane segmentation parameters of the patches (Kinect preset).
     seed:             RANSAC seed.
     """
@@ -192,7 +203,9 @@ class CandidateExtractor:
                  passes: int = 2, filter_reach: float | None = 2.0,
                  filter_neighbours: int = 4, segmenter: str = "patches",
                  grouper: PatchGrouper | None = None,
-                 segmentation: SegmentationParams | None = None, seed: int = 0):
+                 segmentation: SegmentationParams | None = None, join_margin: float = 0.08,
+                 join_fraction: float = 0.6, join_slack: float = 0.02,
+                 leg_width: float = 0.12, min_support_height: float = 0.1, seed: int = 0):
         if segmenter not in SEGMENTERS:
             raise InputError("segmenter", f"must be one of {', '.join(SEGMENTERS)}, "
                                           f"got {segmenter!r}")
@@ -223,6 +236,11 @@ class CandidateExtractor:
         self.segmenter = segmenter
         self.grouper = grouper
         self.segmentation = segmentation
+        self.join_margin = join_margin
+        self.join_fraction = join_fraction
+        self.join_slack = join_slack
+        self.leg_width = leg_width
+        self.min_support_height = min_support_height
         self.seed = seed
 
     # ------------------------------------------------------------------ public
@@ -281,6 +299,7 @@ class CandidateExtractor:
         found: list[tuple[np.ndarray, Plane, np.ndarray | None]] = []  # (members, plane,
         #   the cluster it was split from); first the hosts of nested supports
         loose: list[tuple[np.ndarray, Plane]] = []  # clusters that may hold several objects
+        host_tops: list[Plane] = []  # the nested support of each host, in found's order
         while work:
             plane, clusters, level = work.pop(0)
             clock = time.perf_counter()
@@ -306,6 +325,7 @@ class CandidateExtractor:
                 else:
                     loose.append((members, plane))
             found += [(np.concatenate(parts), plane, None) for parts, _ in hosts]
+            host_tops += [top for _, top in hosts]
             timings["second_pass"] += _lap(clock)
         clock = time.perf_counter()
         if self.segmenter == "patches" and grid is not None and loose:
@@ -314,22 +334,109 @@ class CandidateExtractor:
             found += [(members, plane, None) for members, plane in loose]
         timings["patches"] = _lap(clock)
         clock = time.perf_counter()
-        for members, plane, whole in found:
-            pts = points[members]
-            support = self._lowest_support(pts, plane, supports)
-            cand = self._candidate(pts, index[members], support, grid)
-            if whole is not None and len(whole) > len(members):
-                cand = replace(cand, cluster_gap=float(
-                    (points[whole] @ support.normal + support.offset).min()))
-            reason = self._rejection(cand)
-            if reason is None:
-                candidates.append(cand)
+        parts = [_Part(members, plane, whole, host_tops[k:k + 1])
+                 for k, (members, plane, whole) in enumerate(found)]
+        for part in parts:
+            self._judge(part, points, index, grid, supports)
+        parts = self._reassemble(parts, points, index, grid, supports)
+        for part in parts:
+            if part.reason is None:
+                candidates.append(part.cand)
             else:
-                rejected.append((cand, reason))
+                rejected.append((part.cand, part.reason))
         timings["filters"] = _lap(clock)
         return Extraction(supports, candidates, rejected, timings)
 
     # ----------------------------------------------------------------- helpers
+    def _judge(self, part: _Part, points: np.ndarray, index: np.ndarray,
+               grid: np.ndarray | None, supports: list[Plane]) -> None:
+        """Fill in a part's support, candidate and rejection reason."""
+        pts = points[part.members]
+        support = self._lowest_support(pts, part.found_on, supports, part.tops)
+        cand = self._candidate(pts, index[part.members], support, grid)
+        if part.whole is not None and len(part.whole) > len(part.members):
+            cand = replace(cand, cluster_gap=float(
+                (points[part.whole] @ support.normal + support.offset).min()))
+        part.support, part.cand = support, cand
+        part.reason = self._rejection(cand)
+        if part.reason == FLOATING and part.stands_on is not None:
+            part.reason = None
+
+    def _reassemble(self, parts: list[_Part], points: np.ndarray, index: np.ndarray,
+                    grid: np.ndarray | None, supports: list[Plane]) -> list[_Part]:
+        """Join the pieces of one object that clustering cut apart vertically, and let a
+        floating object stand on the thing below it.
+
+        A part that floats (not touching its support, no hidden foot) is either the upper
+        piece of an object whose middle is hidden or too thin to see (a chair's backrest
+        above the table that hides its seat, its legs below; an office chair's seat over
+        its base, the gas lift a few pixels wide; a pedestal table's top over its
+        column), or an object standing on something whose top was not seen as a support
+        (a box on a table seen edge-on). A piece wholly below it joins it when the
+        piece's footprint lies mostly inside its own (widened by ``join_margin``: legs,
+        a column, a base), or when its own footprint lies mostly over the piece's and
+        the piece's top stays more than ``max_gap`` under its bottom (a backrest over
+        the legs). When the piece's top reaches its bottom instead, it stands on the
+        piece (a box on a table). A host (a table with its top) takes the thin parts
+        under its top: legs the top's edge cut off.
+        """
+        order = sorted(range(len(parts)), key=lambda k: -len(parts[k].members))
+        gone: set[int] = set()
+        for u in order:
+            upper = parts[u]
+            floating = upper.reason == FLOATING
+            if u in gone or not (floating or upper.tops):
+                continue
+            plane = upper.support
+            pts_u = points[upper.members]
+            sample_u = pts_u[:: max(1, len(pts_u) // 300)]
+            hull = _footprint(pts_u, plane)
+            if len(hull) < 3:
+                continue
+            bottom = float((pts_u @ plane.normal + plane.offset).min())
+            level = bottom if floating else max(
+                float(t.centroid @ plane.normal + plane.offset) for t in upper.tops)
+            joined, stands = [], False
+            for j in order:
+                lower = parts[j]
+                if j == u or j in gone or (lower.tops and not floating):
+                    continue
+                sample = points[lower.members][:: max(1, len(lower.members) // 300)]
+                heights = sample @ plane.normal + plane.offset
+                top = float(heights.max())
+                if top > level + self.join_slack:
+                    continue
+                if not floating:
+                    if (lower.cand.box.size[1] <= self.leg_width
+                            and _within(sample, plane, hull, self.join_margin)
+                            >= self.join_fraction):
+                        joined.append(j)
+                    continue
+                if _within(sample, plane, hull, self.join_margin) >= self.join_fraction:
+                    joined.append(j)
+                    continue
+                hull_l = _footprint(points[lower.members], plane)
+                if len(hull_l) < 3 or _within(sample_u, plane, hull_l, self.join_margin
+                                              ) < self.join_fraction:
+                    continue
+                if top >= bottom - self.max_gap:
+                    stands = True
+                else:
+                    joined.append(j)
+            if joined:
+                gone.update(joined)
+                group = [upper] + [parts[j] for j in joined]
+                upper.members = np.sort(np.concatenate([p.members for p in group]))
+                wholes = [p.whole for p in group if p.whole is not None]
+                upper.whole = (np.unique(np.concatenate(wholes + [upper.members]))
+                               if wholes else None)
+                upper.tops = [t for p in group for t in p.tops]
+                self._judge(upper, points, index, grid, supports)
+            if stands and upper.reason == FLOATING:
+                upper.stands_on = True
+                upper.reason = None
+        return [p for k, p in enumerate(parts) if k not in gone]
+
     def _clusters_above(self, points: np.ndarray, subset: np.ndarray,
                         plane: Plane) -> list[np.ndarray]:
         """Clusters (as indices into ``points``) of the subset's points above the plane."""
@@ -464,10 +571,13 @@ class CandidateExtractor:
         plane = support_plane(pts[fit.inliers], index[members[fit.inliers]], number, scene)
         if plane.normal @ parent.normal < np.cos(np.radians(self.parallel_angle)):
             return None  # the refit followed a wall the hypothesis cut through
+        if plane.centroid @ parent.normal + parent.offset < self.min_support_height:
+            return None  # a pedestal's foot or a chair's base plate, not a table
+
         return plane if plane.area >= self.min_support_area else None
 
     def _lowest_support(self, pts: np.ndarray, found_on: Plane,
-                        supports: list[Plane]) -> Plane:
+                        supports: list[Plane], own: list[Plane] | None = None) -> Plane:
         """The support a cluster stands on: of the planes it lies above, the nearest below
         it that it is over (region prior) or that it touches next to its visible part.
 
@@ -479,12 +589,14 @@ class CandidateExtractor:
             return found_on
         best, best_gap = found_on, np.inf
         for plane in supports:
+            if own and any(plane is t for t in own):
+                continue  # a table does not stand on its own top (or foot)
             gap = float((pts @ plane.normal + plane.offset).min())
             if gap < -2 * self.plane_threshold or gap >= best_gap:
                 continue
             inside = inside_fraction(pts, plane.centroid, plane.basis, plane.hull,
                                      self.hull_margin)
-            if self._over(inside, gap, _hull_gap(pts, plane)):
+            if self._over(inside, gap, _hull_gap(pts, plane, self.max_gap)):
                 best, best_gap = plane, gap
         return best
 
@@ -501,7 +613,7 @@ class CandidateExtractor:
             indices=np.sort(flat_indices), support=plane.id, box=support_box(pts, plane),
             inside=inside_fraction(pts, plane.centroid, plane.basis, plane.hull,
                                    self.hull_margin),
-            gap=gap, hidden_foot=hidden, hull_gap=_hull_gap(pts, plane),
+            gap=gap, hidden_foot=hidden, hull_gap=_hull_gap(pts, plane, self.max_gap),
         )
 
     def _over(self, inside: float, gap: float, hull_gap: float) -> bool:
@@ -517,18 +629,58 @@ class CandidateExtractor:
         gap = cand.gap if cand.cluster_gap is None else min(cand.gap, cand.cluster_gap)
         if gap > self.max_gap and (self.min_hidden_foot is None
                                         or cand.hidden_foot < self.min_hidden_foot):
-            return "not touching its support plane"
+            return FLOATING
         if cand.box.size.max() > self.max_extent:
             return "larger than an object"
         return None
 
 
-def _hull_gap(pts: np.ndarray, plane: Plane) -> float:
-    """Distance in the plane from a cluster's projected centroid to the plane's hull."""
-    flat = ((pts.mean(axis=0) - plane.centroid) @ plane.basis.T)[None]
-    if len(plane.hull) < 3 or points_in_polygon(flat, plane.hull)[0]:
+def _hull_gap(pts: np.ndarray, plane: Plane, foot: float, sample: int = 200) -> float:
+    """Distance in the plane from a cluster's foot (its points within ``foot`` of its
+    lowest) to the plane's hull: 0 when part of the foot is over the hull.
+
+    The foot, not the centroid: a table at the far end of the visible floor hides the
+    floor under it, so its centroid lies well outside the floor's hull while its front
+    legs stand inside it.
+    """
+    heights = pts @ plane.normal + plane.offset
+    low = pts[heights <= heights.min() + foot]
+    flat = (low[:: max(1, len(low) // sample)] - plane.centroid) @ plane.basis.T
+    if len(plane.hull) < 3 or points_in_polygon(flat, plane.hull).any():
         return 0.0
-    return float(edge_distance(flat, plane.hull)[0])
+    return float(edge_distance(flat, plane.hull).min())
+
+
+def _within(pts: np.ndarray, plane: Plane, hull: np.ndarray, margin: float) -> float:
+    """Fraction of (N, 3) points whose projection into ``plane`` lies inside the 2D
+    ``hull`` or within ``margin`` of it."""
+    flat = (pts - plane.centroid) @ plane.basis.T
+    inside = points_in_polygon(flat, hull)
+    if (~inside).any():
+        inside[~inside] = edge_distance(flat[~inside], hull) <= margin
+    return float(inside.mean())
+
+
+def _footprint(pts: np.ndarray, plane: Plane) -> np.ndarray:
+    """The 2D convex hull of (N, 3) points projected into ``plane``."""
+    hull, _, _, _ = hull_measures(hull_survivors((pts - plane.centroid) @ plane.basis.T))
+    return hull
+
+
+@dataclass
+class _Part:
+    """One object in the making: its points (indices into the frame's filtered points),
+    the support it was found on, the cluster it was split from, the nested support it
+    hosts (a table's top), and once judged its support, candidate and rejection."""
+
+    members: np.ndarray
+    found_on: Plane
+    whole: np.ndarray | None = None
+    tops: list[Plane] = field(default_factory=list)
+    support: Plane | None = None
+    cand: Candidate | None = None
+    reason: str | None = None
+    stands_on: bool | None = None
 
 
 def _lap(start: float) -> float:
