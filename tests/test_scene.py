@@ -313,8 +313,8 @@ def test_simulated_home_scene_second_pass_finds_tables():
     assert on_tables  # and objects were found on them
 
 
-def _home_extraction(seed: int, index: int):
-    """(candidates' object-id IoUs per table, the frame's object ids, record, result) of
+def _home_extraction(seed: int, index: int, **params):
+    """(candidates' IoU with every object id, the frame's object ids, record, result) of
     one simulated home scene."""
     from objcat.scene.evaluate import overlaps
     from objcat.scenes.generate import simulate_scene
@@ -322,7 +322,7 @@ def _home_extraction(seed: int, index: int):
 
     rendering, record = simulate_scene("home", get_sensor("kinect"), seed, index)
     robot = RobotGeometry.from_pose(np.asarray(record["camera"]["pose"]))
-    result = CandidateExtractor().extract(rendering.cloud, robot)
+    result = CandidateExtractor(**params).extract(rendering.cloud, robot)
     ids = (rendering.cloud.labels.reshape(-1) // 10).astype(np.int64)
     iou, _ = overlaps(ids, [c.indices for c in result.candidates])
     return iou, ids, record, result
@@ -339,7 +339,8 @@ def test_pedestal_tables_are_one_candidate_each():
         assert np.sort(iou[:, t])[-2] < 0.1  # and no second piece of it
     own = {p.id: int(np.bincount(ids[p.indices]).argmax()) for p in result.supports}
     for cand in result.candidates:  # no table stands on its own top or foot
-        assert own[cand.support] != int(np.bincount(ids[cand.indices]).argmax())
+        obj = int(np.bincount(ids[cand.indices]).argmax())
+        assert obj not in tables or own[cand.support] != obj
 
 
 def test_office_chair_seat_joins_its_base():
@@ -349,6 +350,17 @@ def test_office_chair_seat_joins_its_base():
     for obj in record["objects"]:
         if obj["class"] in ("office_chair", "bowl"):
             assert iou[:, obj["labels"][0] // 10].max() >= 0.5, obj["class"]
+
+
+def test_plate_well_inside_the_tables_band_is_extracted():
+    # seed 1 scene 6: a 29 cm plate whose well lies 5 mm above the table, two thirds of
+    # its points inside the table's inlier band; found by the raised mean height
+    iou, _, record, _ = _home_extraction(1, 6)
+    plate = max((o for o in record["objects"] if o["class"] == "plate"),
+                key=lambda o: o["points"])["labels"][0] // 10
+    assert iou[:, plate].max() >= 0.8
+    iou, *_ = _home_extraction(1, 6, raised_window=1)  # the band alone: the rim only
+    assert iou[:, plate].max() < 0.5
 
 
 # ------------------------------------------------------------------------ evaluation

@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
 from objcat.cloud import Cloud
@@ -187,6 +188,10 @@ class CandidateExtractor:
                       (their box's second side) join: legs, not objects under it.
     min_support_height: second pass: a further support plane lies at least this high
                       above its parent (a pedestal's foot plate is part of the table).
+    raised_window, raised_height: second pass, organized clouds: points of a nested
+                      support's band whose mean height over a window of this many pixels
+                      (a side) exceeds ``raised_height + depth_noise / 8 * z^2`` belong
+                      to an object on it (a plate); window 1: off.
 
     segmentation:     plane segmentation parameters of the patches (Kinect preset).
     seed:             RANSAC seed.
@@ -205,7 +210,8 @@ class CandidateExtractor:
                  grouper: PatchGrouper | None = None,
                  segmentation: SegmentationParams | None = None, join_margin: float = 0.08,
                  join_fraction: float = 0.6, join_slack: float = 0.02,
-                 leg_width: float = 0.12, min_support_height: float = 0.1, seed: int = 0):
+                 leg_width: float = 0.12, min_support_height: float = 0.1,
+                 raised_window: int = 7, raised_height: float = 0.0025, seed: int = 0):
         if segmenter not in SEGMENTERS:
             raise InputError("segmenter", f"must be one of {', '.join(SEGMENTERS)}, "
                                           f"got {segmenter!r}")
@@ -241,6 +247,8 @@ class CandidateExtractor:
         self.join_slack = join_slack
         self.leg_width = leg_width
         self.min_support_height = min_support_height
+        self.raised_window = raised_window
+        self.raised_height = raised_height
         self.seed = seed
 
     # ------------------------------------------------------------------ public
@@ -312,7 +320,9 @@ class CandidateExtractor:
                                                   len(supports), scene)
                 if nested is not None:
                     supports.append(nested)
-                    host, objects = self._host_and_objects(points, members, nested)
+                    host, objects = self._host_and_objects(
+                        points, members, nested, index[members], cloud.shape
+                        if cloud.is_organized else None)
                     hosts.append(([host], nested))
                     work.append((nested, objects, level + 1))
                 else:
@@ -449,7 +459,9 @@ class CandidateExtractor:
         starts = np.searchsorted(labels[order], np.arange(count + 1))
         return [above[order[starts[k]:starts[k + 1]]] for k in range(count)]
 
-    def _host_and_objects(self, points: np.ndarray, members: np.ndarray, nested: Plane
+    def _host_and_objects(self, points: np.ndarray, members: np.ndarray, nested: Plane,
+                          pixels: np.ndarray | None = None,
+                          shape: tuple[int, int] | None = None
                           ) -> tuple[np.ndarray, list[np.ndarray]]:
         """Split a cluster holding a nested support (a table, a chair seat) into its host
         and the objects standing on that support.
@@ -461,11 +473,20 @@ class CandidateExtractor:
         the top (a can by the table's edge touches the edge face). The host keeps
         the plane, its parts and the small bits above it; it is a candidate of its own,
         standing on the parent support (the paper: candidates are not modified).
+
+        Organized clouds: flat things on the top (a plate's well lies 5 mm above the
+        table, inside its inlier band) are found by height, not by the band: where the
+        mean height of the band's points in a small image window stands clearly above
+        the plane (:func:`_raised`), those points are above it too.
         """
         pts = points[members]
         heights = pts @ nested.normal + nested.offset
         floor = inlier_tolerance(pts, self.min_height, self.depth_noise)
-        above = np.flatnonzero(heights > floor)
+        raised = np.zeros(len(pts), dtype=bool)
+        if shape is not None and self.raised_window > 1:
+            raised = _raised(heights, floor, pts[:, 2], pixels, shape, self.raised_window,
+                             self.raised_height, self.depth_noise / 8, self.min_points // 2)
+        above = np.flatnonzero((heights > floor) | raised)
         below = np.flatnonzero(heights < -floor)
         objects = []
         is_host = np.ones(len(members), dtype=bool)
@@ -659,6 +680,46 @@ def _within(pts: np.ndarray, plane: Plane, hull: np.ndarray, margin: float) -> f
     if (~inside).any():
         inside[~inside] = edge_distance(flat[~inside], hull) <= margin
     return float(inside.mean())
+
+
+def _raised(heights: np.ndarray, band: np.ndarray, depth: np.ndarray, pixels: np.ndarray,
+            shape: tuple[int, int], window: int, base: float, noise: float,
+            min_pixels: int) -> np.ndarray:
+    """Which points of a support's band (``|heights| <= band``) lie in a raised flat
+    region: the mean height of the band's points in a ``window`` x ``window`` image
+    window exceeds ``base + noise * depth^2``, in a connected region of at least
+    ``min_pixels`` such points.
+
+    A plate's well lies 5 mm above the table; the Kinect's noise there (1-2.5 m) is
+    2-6 mm per pixel, so no single pixel tells, while the mean over 49 of them is 7x
+    steadier. Only band points enter the mean, so the walls of a mug standing on the
+    table do not raise the table around it.
+    """
+    out = np.zeros(len(heights), dtype=bool)
+    flat_band = np.abs(heights) <= band
+    if not flat_band.any():
+        return out
+    rows, cols = np.divmod(pixels, shape[1])
+    r0, c0 = int(rows.min()), int(cols.min())
+    h, w = int(rows.max()) - r0 + 1, int(cols.max()) - c0 + 1
+    r, c = rows - r0, cols - c0
+    value = np.zeros((h, w))
+    count = np.zeros((h, w))
+    value[r[flat_band], c[flat_band]] = heights[flat_band]
+    count[r[flat_band], c[flat_band]] = 1.0
+    mean = ndimage.uniform_filter(value, window, mode="constant") / np.maximum(
+        ndimage.uniform_filter(count, window, mode="constant"), 1e-9)
+    high = flat_band & (mean[r, c] > base + noise * depth**2)
+    if not high.any():
+        return out
+    mask = np.zeros((h, w), dtype=bool)
+    mask[r[high], c[high]] = True
+    labels, n = ndimage.label(mask, structure=np.ones((3, 3)))
+    sizes = np.bincount(labels.reshape(-1), minlength=n + 1)
+    big = sizes >= min_pixels
+    big[0] = False
+    out[high] = big[labels[r[high], c[high]]]
+    return out
 
 
 def _footprint(pts: np.ndarray, plane: Plane) -> np.ndarray:
