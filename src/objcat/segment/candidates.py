@@ -186,6 +186,11 @@ class CandidateExtractor:
                       bottom (metres).
     leg_width:        reassembly: under a table's top only parts at most this wide
                       (their box's second side) join: legs, not objects under it.
+    join_size:        reassembly: a part kept for its hidden foot takes part too (as a
+                      floating one) when its footprint is at least this long (metres):
+                      furniture, not a tabletop object behind another.
+    wall_depth, wall_height: a part at most ``wall_depth`` deep and at least
+                      ``wall_height`` high is a piece of wall, not an object (metres).
     min_support_height: second pass: a further support plane lies at least this high
                       above its parent (a pedestal's foot plate is part of the table).
     raised_window, raised_height: second pass, organized clouds: points of a nested
@@ -211,7 +216,9 @@ class CandidateExtractor:
                  segmentation: SegmentationParams | None = None, join_margin: float = 0.08,
                  join_fraction: float = 0.6, join_slack: float = 0.02,
                  leg_width: float = 0.12, min_support_height: float = 0.1,
-                 raised_window: int = 7, raised_height: float = 0.0025, seed: int = 0):
+                 raised_window: int = 7, raised_height: float = 0.0025,
+                 join_size: float = 0.4, wall_depth: float = 0.1, wall_height: float = 1.2,
+                 seed: int = 0):
         if segmenter not in SEGMENTERS:
             raise InputError("segmenter", f"must be one of {', '.join(SEGMENTERS)}, "
                                           f"got {segmenter!r}")
@@ -248,6 +255,9 @@ class CandidateExtractor:
         self.leg_width = leg_width
         self.min_support_height = min_support_height
         self.raised_window = raised_window
+        self.join_size = join_size
+        self.wall_depth = wall_depth
+        self.wall_height = wall_height
         self.raised_height = raised_height
         self.seed = seed
 
@@ -387,15 +397,17 @@ class CandidateExtractor:
         a column, a base), or when its own footprint lies mostly over the piece's and
         the piece's top stays more than ``max_gap`` under its bottom (a backrest over
         the legs). When the piece's top reaches its bottom instead, it stands on the
-        piece (a box on a table). A host (a table with its top) takes the thin parts
-        under its top: legs the top's edge cut off.
+        piece (a box on a table). A host (a table with its top) or any kept part at
+        least ``join_size`` long takes the thin parts under its footprint: legs the
+        top's edge cut off.
         """
         order = sorted(range(len(parts)), key=lambda k: -len(parts[k].members))
         gone: set[int] = set()
         for u in order:
             upper = parts[u]
-            floating = upper.reason == FLOATING
-            if u in gone or not (floating or upper.tops):
+            floating = upper.reason == FLOATING or self._lifted(upper)
+            big = upper.reason is None and upper.cand.box.size[0] >= self.join_size
+            if u in gone or not (floating or upper.tops or big):
                 continue
             plane = upper.support
             pts_u = points[upper.members]
@@ -404,8 +416,13 @@ class CandidateExtractor:
             if len(hull) < 3:
                 continue
             bottom = float((pts_u @ plane.normal + plane.offset).min())
-            level = bottom if floating else max(
-                float(t.centroid @ plane.normal + plane.offset) for t in upper.tops)
+            if floating:
+                level = bottom
+            elif upper.tops:
+                level = max(float(t.centroid @ plane.normal + plane.offset)
+                            for t in upper.tops)
+            else:
+                level = float(upper.cand.box.size[2])
             joined, stands = [], False
             for j in order:
                 lower = parts[j]
@@ -446,6 +463,14 @@ class CandidateExtractor:
                 upper.stands_on = True
                 upper.reason = None
         return [p for k, p in enumerate(parts) if k not in gone]
+
+    def _lifted(self, part: _Part) -> bool:
+        """Whether a kept part of furniture size floats above its support (kept for its
+        hidden foot: a chair's backrest behind the seat that hides its foot)."""
+        cand = part.cand
+        gap = cand.gap if cand.cluster_gap is None else min(cand.gap, cand.cluster_gap)
+        return (part.reason is None and gap > self.max_gap
+                and cand.box.size[0] >= self.join_size)
 
     def _clusters_above(self, points: np.ndarray, subset: np.ndarray,
                         plane: Plane) -> list[np.ndarray]:
@@ -653,6 +678,8 @@ class CandidateExtractor:
             return FLOATING
         if cand.box.size.max() > self.max_extent:
             return "larger than an object"
+        if cand.box.size[1] <= self.wall_depth and cand.box.size[2] >= self.wall_height:
+            return "a wall"
         return None
 
 
