@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
@@ -403,6 +404,15 @@ class CandidateExtractor:
         """
         order = sorted(range(len(parts)), key=lambda k: -len(parts[k].members))
         gone: set[int] = set()
+        samples = [points[p.members][:: max(1, len(p.members) // 300)] for p in parts]
+        hulls: dict[tuple[int, str, int], np.ndarray] = {}
+
+        def footprint(k: int, plane: Plane) -> np.ndarray:
+            key = (k, plane.id, len(parts[k].members))
+            if key not in hulls:
+                hulls[key] = _footprint(points[parts[k].members], plane)
+            return hulls[key]
+
         for u in order:
             upper = parts[u]
             floating = upper.reason == FLOATING or self._lifted(upper)
@@ -410,12 +420,13 @@ class CandidateExtractor:
             if u in gone or not (floating or upper.tops or big):
                 continue
             plane = upper.support
-            pts_u = points[upper.members]
-            sample_u = pts_u[:: max(1, len(pts_u) // 300)]
-            hull = _footprint(pts_u, plane)
+            sample_u = samples[u]
+            hull = footprint(u, plane)
             if len(hull) < 3:
                 continue
-            bottom = float((pts_u @ plane.normal + plane.offset).min())
+            reach = 2 * self.join_margin  # prefilter: footprints this far apart never join
+            lo, hi = hull.min(axis=0) - reach, hull.max(axis=0) + reach
+            bottom = float(upper.cand.gap)
             if floating:
                 level = bottom
             elif upper.tops:
@@ -428,11 +439,13 @@ class CandidateExtractor:
                 lower = parts[j]
                 if j == u or j in gone or (lower.tops and not floating):
                     continue
-                sample = points[lower.members][:: max(1, len(lower.members) // 300)]
-                heights = sample @ plane.normal + plane.offset
-                top = float(heights.max())
+                sample = samples[j]
+                top = float((sample @ plane.normal + plane.offset).max())
                 if top > level + self.join_slack:
                     continue
+                flat = (sample - plane.centroid) @ plane.basis.T
+                if (flat.max(axis=0) < lo).any() or (flat.min(axis=0) > hi).any():
+                    continue  # footprints apart
                 if not floating:
                     if (lower.cand.box.size[1] <= self.leg_width
                             and _within(sample, plane, hull, self.join_margin)
@@ -442,7 +455,7 @@ class CandidateExtractor:
                 if _within(sample, plane, hull, self.join_margin) >= self.join_fraction:
                     joined.append(j)
                     continue
-                hull_l = _footprint(points[lower.members], plane)
+                hull_l = footprint(j, plane)
                 if len(hull_l) < 3 or _within(sample_u, plane, hull_l, self.join_margin
                                               ) < self.join_fraction:
                     continue
@@ -459,6 +472,7 @@ class CandidateExtractor:
                                if wholes else None)
                 upper.tops = [t for p in group for t in p.tops]
                 self._judge(upper, points, index, grid, supports)
+                samples[u] = points[upper.members][:: max(1, len(upper.members) // 300)]
             if stands and upper.reason == FLOATING:
                 upper.stands_on = True
                 upper.reason = None
@@ -475,13 +489,11 @@ class CandidateExtractor:
     def _clusters_above(self, points: np.ndarray, subset: np.ndarray,
                         plane: Plane) -> list[np.ndarray]:
         """Clusters (as indices into ``points``) of the subset's points above the plane."""
-        heights = points[subset] @ plane.normal + plane.offset
-        floor = inlier_tolerance(points[subset], self.min_height, self.depth_noise)
-        above = subset[(heights > floor) & (heights < self.max_height)]
+        above = _above(points, subset, plane.normal, float(plane.offset), self.min_height,
+                       self.depth_noise, self.max_height)
         labels = euclidean_clusters(points[above], self.tolerance, self.min_points)
         count = int(labels.max(initial=-1)) + 1
-        order = np.argsort(labels, kind="stable")  # the -1 (too small) come first
-        starts = np.searchsorted(labels[order], np.arange(count + 1))
+        order, starts = _group_by_label(labels, count)
         return [above[order[starts[k]:starts[k + 1]]] for k in range(count)]
 
     def _host_and_objects(self, points: np.ndarray, members: np.ndarray, nested: Plane,
@@ -681,6 +693,47 @@ class CandidateExtractor:
         if cand.box.size[1] <= self.wall_depth and cand.box.size[2] >= self.wall_height:
             return "a wall"
         return None
+
+
+@njit(cache=True)
+def _above(points: np.ndarray, subset: np.ndarray, normal: np.ndarray, offset: float,
+           min_height: float, depth_noise: float, max_height: float) -> np.ndarray:
+    """The ``subset`` rows of (N, 3) ``points`` above a plane's inlier band
+    (:func:`inlier_tolerance`) and below ``max_height``: one pass instead of numpy's
+    three gathers of the frame's points."""
+    out = np.empty(len(subset), dtype=np.int64)
+    k = 0
+    for i in subset:
+        h = (points[i, 0] * normal[0] + points[i, 1] * normal[1]
+             + points[i, 2] * normal[2]) + offset
+        band = min_height
+        if depth_noise > 0:
+            band = max(min_height, depth_noise * points[i, 2] ** 2)
+        if h > band and h < max_height:
+            out[k] = i
+            k += 1
+    return out[:k]
+
+
+@njit(cache=True)
+def _group_by_label(labels: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(order, starts): the positions of label 0's points, then label 1's, ... (each in
+    increasing position, as a stable argsort gives them) and where each label starts;
+    label -1 is left out. A counting sort: labels are few."""
+    starts = np.zeros(count + 1, dtype=np.int64)
+    for lab in labels:
+        if lab >= 0:
+            starts[lab + 1] += 1
+    for k in range(count):
+        starts[k + 1] += starts[k]
+    fill = starts[:-1].copy()
+    order = np.empty(starts[count], dtype=np.int64)
+    for i in range(len(labels)):
+        lab = labels[i]
+        if lab >= 0:
+            order[fill[lab]] = i
+            fill[lab] += 1
+    return order, starts
 
 
 def _hull_gap(pts: np.ndarray, plane: Plane, foot: float, sample: int = 200) -> float:

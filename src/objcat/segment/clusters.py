@@ -100,7 +100,9 @@ def euclidean_clusters(points: np.ndarray, tolerance: float = 0.05,
     keys = (cells[:, 2] * dims[1] + cells[:, 1]) * dims[0] + cells[:, 0]
     order = np.argsort(keys, kind="stable")
     sorted_pts = np.ascontiguousarray(pts[order])
-    cell_keys, starts = np.unique(keys[order], return_index=True)
+    sorted_keys = keys[order]
+    starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+    cell_keys = sorted_keys[starts]  # np.unique without sorting the sorted keys again
     bounds = np.append(starts, len(pts))
     cell_lo = np.minimum.reduceat(sorted_pts, starts, axis=0)
     cell_hi = np.maximum.reduceat(sorted_pts, starts, axis=0)
@@ -113,8 +115,20 @@ def euclidean_clusters(points: np.ndarray, tolerance: float = 0.05,
 
 def _number_by_size(groups: np.ndarray, min_size: int) -> np.ndarray:
     """Renumber arbitrary group ids 0.. by decreasing size; small groups become -1."""
-    ids, first, inverse, counts = np.unique(groups, return_index=True, return_inverse=True,
-                                            return_counts=True)
+    groups = np.asarray(groups, dtype=np.int64)
+    if groups.min() >= 0 and groups.max() < 4 * len(groups) + 16:
+        # small non-negative ids (cell roots): counting instead of np.unique's sort
+        counts = np.bincount(groups)
+        first = np.full(len(counts), len(groups), dtype=np.int64)
+        first[groups[::-1]] = np.arange(len(groups) - 1, -1, -1)
+        ids = np.flatnonzero(counts)
+        counts, first = counts[ids], first[ids]
+        position = np.full(int(groups.max()) + 1, -1, dtype=np.int64)
+        position[ids] = np.arange(len(ids))
+        inverse = position[groups]
+    else:
+        ids, first, inverse, counts = np.unique(groups, return_index=True,
+                                                return_inverse=True, return_counts=True)
     rank = np.lexsort((first, -counts))
     new_id = np.full(len(ids), -1, dtype=np.int64)
     big = counts[rank] >= min_size
