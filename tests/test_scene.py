@@ -483,3 +483,17 @@ def test_extraction_by_class_counts_hits_per_ground_truth_class():
     assert set(rows) == {"table", "mug"}
     assert (rows["mug"]["objects"], rows["mug"]["extracted"]) == (2, 1)
     assert rows["table"]["recall"] == 1.0
+
+
+def test_a_part_spanning_its_support_belongs_to_the_host():
+    from objcat.segment.candidates import _spans
+    from objcat.segment.support import support_plane
+
+    gx, gz = np.meshgrid(np.linspace(-0.3, 0.3, 40), np.linspace(1.5, 2.0, 40))
+    seat = np.stack([gx.ravel(), np.full(gx.size, 0.5), gz.ravel()], axis=1)
+    plane = support_plane(seat, np.arange(len(seat)), 1)
+    cushion = np.stack([np.linspace(-0.28, 0.28, 200), np.full(200, 0.4),
+                        np.full(200, 1.95)], axis=1)
+    box = cushion[80:120] + [0.0, 0.0, -0.2]
+    assert _spans(cushion, plane, 0.8)  # a back cushion across the seat: the host's
+    assert not _spans(box, plane, 0.8)  # a 12 cm thing on it: an object

@@ -190,6 +190,9 @@ class CandidateExtractor:
     join_size:        reassembly: a part kept for its hidden foot takes part too (as a
                       floating one) when its footprint is at least this long (metres):
                       furniture, not a tabletop object behind another.
+    host_span:        second pass: a part on a nested support reaching across this
+                      fraction of it (along the part's longest direction) belongs to the
+                      host (an armchair's back cushion on its seat), not on it.
     wall_depth, wall_height: a part at most ``wall_depth`` deep and at least
                       ``wall_height`` high is a piece of wall, not an object (metres).
     min_support_height: second pass: a further support plane lies at least this high
@@ -219,7 +222,7 @@ class CandidateExtractor:
                  leg_width: float = 0.12, min_support_height: float = 0.1,
                  raised_window: int = 7, raised_height: float = 0.0025,
                  join_size: float = 0.4, wall_depth: float = 0.1, wall_height: float = 1.2,
-                 seed: int = 0):
+                 host_span: float = 0.8, seed: int = 0):
         if segmenter not in SEGMENTERS:
             raise InputError("segmenter", f"must be one of {', '.join(SEGMENTERS)}, "
                                           f"got {segmenter!r}")
@@ -259,6 +262,7 @@ class CandidateExtractor:
         self.join_size = join_size
         self.wall_depth = wall_depth
         self.wall_height = wall_height
+        self.host_span = host_span
         self.raised_height = raised_height
         self.seed = seed
 
@@ -539,6 +543,8 @@ class CandidateExtractor:
             if joined[k] and inside_fraction(pts[part], nested.centroid, nested.basis,
                                              nested.hull, self.hull_margin) < self.min_inside:
                 continue
+            if _spans(pts[part], nested, self.host_span):
+                continue  # an armchair's back cushion or armrest lying on its seat
             high = heights[part] < self.max_height
             objects.append(members[part[high]])
             is_host[part] = False
@@ -693,6 +699,20 @@ class CandidateExtractor:
         if cand.box.size[1] <= self.wall_depth and cand.box.size[2] >= self.wall_height:
             return "a wall"
         return None
+
+
+def _spans(pts: np.ndarray, plane: Plane, fraction: float) -> bool:
+    """Whether (N, 3) points on a support plane reach across at least ``fraction`` of
+    the plane's hull along their own longest direction in the plane: part of the
+    furniture whose top it is (a back cushion spans its seat), not a thing on it."""
+    flat = (pts[:: max(1, len(pts) // 500)] - plane.centroid) @ plane.basis.T
+    if len(flat) < 3 or len(plane.hull) < 3:
+        return False
+    centred = flat - flat.mean(axis=0)
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    axis = vectors[:, -1]
+    own = np.ptp(flat @ axis)
+    return bool(own >= fraction * np.ptp(plane.hull @ axis))
 
 
 @njit(cache=True)
