@@ -73,10 +73,16 @@ def support_box(points: np.ndarray, plane: Plane) -> OrientedBox:
     on a convex-hull edge); the box reaches from the plane up to the highest point, so an
     object whose foot is hidden still gets its full height.
     """
+    return _support_box(points, plane, points @ plane.normal + plane.offset)[0]
+
+
+def _support_box(points: np.ndarray, plane: Plane, heights: np.ndarray
+                 ) -> tuple[OrientedBox, np.ndarray]:
+    """:func:`support_box` given the points' heights over the plane; also returns the
+    footprint (the 2D hull of the points in the plane's coordinates)."""
     up = plane.normal
     flat = (points - plane.centroid) @ plane.basis.T
     hull, _, _, _ = hull_measures(hull_survivors(flat))
-    heights = points @ up + plane.offset
     top = float(heights.max())
     if len(hull) < 3:
         edges = np.array([[1.0, 0.0]])
@@ -100,7 +106,7 @@ def support_box(points: np.ndarray, plane: Plane) -> OrientedBox:
                                                                    + plane.offset)
     center = foot + up * top / 2
     return OrientedBox(center=center, axes=np.vstack([in_plane, up]),
-                       size=np.array([hi[0] - lo[0], hi[1] - lo[1], top]))
+                       size=np.array([hi[0] - lo[0], hi[1] - lo[1], top])), hull
 
 
 @dataclass(frozen=True)
@@ -378,7 +384,8 @@ class CandidateExtractor:
         """Fill in a part's support, candidate and rejection reason."""
         pts = points[part.members]
         support = self._lowest_support(pts, part.found_on, supports, part.tops)
-        cand = self._candidate(pts, index[part.members], support, grid)
+        cand, part.hull = self._candidate_and_footprint(pts, index[part.members], support,
+                                                        grid)
         if part.whole is not None and len(part.whole) > len(part.members):
             cand = replace(cand, cluster_gap=float(
                 (points[part.whole] @ support.normal + support.offset).min()))
@@ -412,6 +419,8 @@ class CandidateExtractor:
         hulls: dict[tuple[int, str, int], np.ndarray] = {}
 
         def footprint(k: int, plane: Plane) -> np.ndarray:
+            if parts[k].support is plane and parts[k].hull is not None:
+                return parts[k].hull  # the box's footprint, found by _judge
             key = (k, plane.id, len(parts[k].members))
             if key not in hulls:
                 hulls[key] = _footprint(points[parts[k].members], plane)
@@ -655,30 +664,40 @@ class CandidateExtractor:
         for plane in supports:
             if own and any(plane is t for t in own):
                 continue  # a table does not stand on its own top (or foot)
-            gap = float((pts @ plane.normal + plane.offset).min())
+            heights = pts @ plane.normal + plane.offset
+            gap = float(heights.min())
             if gap < -2 * self.plane_threshold or gap >= best_gap:
                 continue
             inside = inside_fraction(pts, plane.centroid, plane.basis, plane.hull,
                                      self.hull_margin)
-            if self._over(inside, gap, _hull_gap(pts, plane, self.max_gap)):
-                best, best_gap = plane, gap
+            if inside >= self.min_inside or (gap <= self.max_gap and _hull_gap(
+                    pts, plane, self.max_gap, heights) <= self.rehome_reach):
+                best, best_gap = plane, gap  # as _over, the hull gap only when needed
         return best
 
     def _candidate(self, pts: np.ndarray, flat_indices: np.ndarray, plane: Plane,
                    grid: np.ndarray | None) -> Candidate:
         """The candidate of a cluster on ``plane``; ``grid``: the organized cloud's points
         (for the hidden-foot test), None for unorganized clouds."""
+        return self._candidate_and_footprint(pts, flat_indices, plane, grid)[0]
+
+    def _candidate_and_footprint(self, pts: np.ndarray, flat_indices: np.ndarray,
+                                 plane: Plane, grid: np.ndarray | None
+                                 ) -> tuple[Candidate, np.ndarray]:
+        """:meth:`_candidate` and the footprint of its box (the 2D hull in ``plane``)."""
         heights = pts @ plane.normal + plane.offset
         gap = float(heights.min())
         hidden = 0.0
         if gap > self.max_gap and grid is not None and self.min_hidden_foot is not None:
             hidden = occluded_foot(grid, flat_indices)
+        box, hull = _support_box(pts, plane, heights)
         return Candidate(
-            indices=np.sort(flat_indices), support=plane.id, box=support_box(pts, plane),
+            indices=np.sort(flat_indices), support=plane.id, box=box,
             inside=inside_fraction(pts, plane.centroid, plane.basis, plane.hull,
                                    self.hull_margin),
-            gap=gap, hidden_foot=hidden, hull_gap=_hull_gap(pts, plane, self.max_gap),
-        )
+            gap=gap, hidden_foot=hidden,
+            hull_gap=_hull_gap(pts, plane, self.max_gap, heights),
+        ), hull
 
     def _over(self, inside: float, gap: float, hull_gap: float) -> bool:
         """Region prior: over the plane's hull, or touching the plane's level right next
@@ -756,7 +775,8 @@ def _group_by_label(labels: np.ndarray, count: int) -> tuple[np.ndarray, np.ndar
     return order, starts
 
 
-def _hull_gap(pts: np.ndarray, plane: Plane, foot: float, sample: int = 200) -> float:
+def _hull_gap(pts: np.ndarray, plane: Plane, foot: float,
+              heights: np.ndarray | None = None, sample: int = 200) -> float:
     """Distance in the plane from a cluster's foot (its points within ``foot`` of its
     lowest) to the plane's hull: 0 when part of the foot is over the hull.
 
@@ -764,7 +784,8 @@ def _hull_gap(pts: np.ndarray, plane: Plane, foot: float, sample: int = 200) -> 
     floor under it, so its centroid lies well outside the floor's hull while its front
     legs stand inside it.
     """
-    heights = pts @ plane.normal + plane.offset
+    if heights is None:
+        heights = pts @ plane.normal + plane.offset
     low = pts[heights <= heights.min() + foot]
     flat = (low[:: max(1, len(low) // sample)] - plane.centroid) @ plane.basis.T
     if len(plane.hull) < 3 or points_in_polygon(flat, plane.hull).any():
@@ -842,6 +863,7 @@ class _Part:
     cand: Candidate | None = None
     reason: str | None = None
     stands_on: bool | None = None
+    hull: np.ndarray | None = None  # the candidate's footprint on ``support``
 
 
 def _lap(start: float) -> float:
