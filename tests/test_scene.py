@@ -497,3 +497,15 @@ def test_a_part_spanning_its_support_belongs_to_the_host():
     box = cushion[80:120] + [0.0, 0.0, -0.2]
     assert _spans(cushion, plane, 0.8)  # a back cushion across the seat: the host's
     assert not _spans(box, plane, 0.8)  # a 12 cm thing on it: an object
+
+
+def test_cut_off_sees_a_foot_below_the_picture():
+    from objcat.segment.candidates import _cut_off
+
+    h, w = 480, 640
+    rows, cols = np.mgrid[300:480, 100:110]  # a pole reaching the bottom edge
+    pole = (rows * w + cols).ravel()
+    rows, cols = np.mgrid[200:300, 300:340]  # an object standing inside the picture
+    box = (rows * w + cols).ravel()
+    assert _cut_off(pole, h, w, 3) == 1.0
+    assert _cut_off(box, h, w, 3) == 0.0

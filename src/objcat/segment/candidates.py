@@ -124,6 +124,8 @@ class Candidate:
     cluster_gap: height above the plane of the lowest point of the Euclidean cluster it
               was split from (patches segmenter; None when not split): a box standing
               on another box touches its support through the one below.
+    cut_off:  fraction of its image columns whose lowest pixel lies on the image's
+              bottom rows (organized clouds): its foot is out of view.
     """
 
     indices: np.ndarray
@@ -134,6 +136,7 @@ class Candidate:
     hidden_foot: float = 0.0
     hull_gap: float = 0.0
     cluster_gap: float | None = None
+    cut_off: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -199,6 +202,11 @@ class CandidateExtractor:
     host_span:        second pass: a part on a nested support reaching across this
                       fraction of it (along the part's longest direction) belongs to the
                       host (an armchair's back cushion on its seat), not on it.
+    border_rows, out_of_view_reach: organized clouds: a part whose bottom edge lies
+                      mostly (``min_hidden_foot``) on the image's last ``border_rows``
+                      rows has its foot out of view: it counts as supported, and as over
+                      the support when within ``out_of_view_reach`` of its hull (the
+                      floor right in front of the camera is out of view too).
     wall_depth, wall_height: a part at most ``wall_depth`` deep and at least
                       ``wall_height`` high is a piece of wall, not an object (metres).
     min_support_height: second pass: a further support plane lies at least this high
@@ -228,7 +236,8 @@ class CandidateExtractor:
                  leg_width: float = 0.12, min_support_height: float = 0.1,
                  raised_window: int = 7, raised_height: float = 0.0025,
                  join_size: float = 0.4, wall_depth: float = 0.1, wall_height: float = 1.2,
-                 host_span: float = 0.8, seed: int = 0):
+                 host_span: float = 0.8, border_rows: int = 3,
+                 out_of_view_reach: float = 0.5, seed: int = 0):
         if segmenter not in SEGMENTERS:
             raise InputError("segmenter", f"must be one of {', '.join(SEGMENTERS)}, "
                                           f"got {segmenter!r}")
@@ -269,6 +278,8 @@ class CandidateExtractor:
         self.wall_depth = wall_depth
         self.wall_height = wall_height
         self.host_span = host_span
+        self.border_rows = border_rows
+        self.out_of_view_reach = out_of_view_reach
         self.raised_height = raised_height
         self.seed = seed
 
@@ -691,12 +702,15 @@ class CandidateExtractor:
         if gap > self.max_gap and grid is not None and self.min_hidden_foot is not None:
             hidden = occluded_foot(grid, flat_indices)
         box, hull = _support_box(pts, plane, heights)
+        cut = 0.0
+        if grid is not None:
+            cut = _cut_off(flat_indices, grid.shape[0], grid.shape[1], self.border_rows)
         return Candidate(
             indices=np.sort(flat_indices), support=plane.id, box=box,
             inside=inside_fraction(pts, plane.centroid, plane.basis, plane.hull,
                                    self.hull_margin),
             gap=gap, hidden_foot=hidden,
-            hull_gap=_hull_gap(pts, plane, self.max_gap, heights),
+            hull_gap=_hull_gap(pts, plane, self.max_gap, heights), cut_off=cut,
         ), hull
 
     def _over(self, inside: float, gap: float, hull_gap: float) -> bool:
@@ -707,11 +721,14 @@ class CandidateExtractor:
 
     def _rejection(self, cand: Candidate) -> str | None:
         """Why a cluster is not a candidate (None: it is one)."""
-        if not self._over(cand.inside, cand.gap, cand.hull_gap):
+        out_of_view = (self.min_hidden_foot is not None
+                       and cand.cut_off >= self.min_hidden_foot)
+        if not (self._over(cand.inside, cand.gap, cand.hull_gap)
+                or (out_of_view and cand.hull_gap <= self.out_of_view_reach)):
             return "outside the support plane's hull"
         gap = cand.gap if cand.cluster_gap is None else min(cand.gap, cand.cluster_gap)
-        if gap > self.max_gap and (self.min_hidden_foot is None
-                                        or cand.hidden_foot < self.min_hidden_foot):
+        if gap > self.max_gap and not out_of_view and (
+                self.min_hidden_foot is None or cand.hidden_foot < self.min_hidden_foot):
             return FLOATING
         if cand.box.size.max() > self.max_extent:
             return "larger than an object"
@@ -773,6 +790,16 @@ def _group_by_label(labels: np.ndarray, count: int) -> tuple[np.ndarray, np.ndar
             order[fill[lab]] = i
             fill[lab] += 1
     return order, starts
+
+
+def _cut_off(flat_indices: np.ndarray, h: int, w: int, rows: int) -> float:
+    """Fraction of a part's image columns whose lowest pixel lies in the image's last
+    ``rows`` rows: the part goes on below the picture (its foot out of view)."""
+    r, c = np.divmod(np.asarray(flat_indices, dtype=np.int64), w)
+    lowest = np.full(w, -1, dtype=np.int64)
+    np.maximum.at(lowest, c, r)
+    seen = lowest >= 0
+    return float(np.mean(lowest[seen] >= h - rows)) if seen.any() else 0.0
 
 
 def _hull_gap(pts: np.ndarray, plane: Plane, foot: float,
