@@ -290,3 +290,84 @@ def test_evaluation_counts_matches_support_and_unlearned_objects():
     names, columns, counts = confusion([match], ["wall", "box"])
     assert names == ["wall", "box", "none"] and columns == ["wall", "box", "missed"]
     assert counts.tolist() == [[1, 0, 0], [1, 0, 0], [0, 2, 0]]
+
+
+def test_candidates_become_examples_labelled_by_their_overlap(frame):
+    from objcat.scene.candidate_examples import NEGATIVE, candidate_examples, label_candidates
+
+    _, _, _, pose, planes, truth = frame
+    candidates, _ = plane_set_candidates(planes, up_in_sensor(pose))
+    labels = label_candidates(planes, candidates, truth)
+    ids = truth.object_ids
+    for cand, label in zip(candidates, labels, strict=True):
+        ious = {oid: _iou(planes, cand.members, ids, oid) for oid in (2, 3)}
+        expected = [truth.classes[o] for o, v in ious.items() if v >= 0.5] or [NEGATIVE]
+        assert label == expected[0]
+    assert {"staircase", "box", NEGATIVE} <= set(labels)
+    examples = candidate_examples("s", planes, truth, pose, 0.05)
+    assert len(examples) == len(candidates)  # the floor is no candidate: none dropped
+    assert [e.planes for e in examples] == [
+        tuple(sorted(planes[k].index for k in c.members)) for c in candidates]
+    assert {e.source for e in examples} == {"candidate"}
+    renamed = label_candidates(planes, candidates, truth, {"box": "crate"}, ("staircase",))
+    assert "crate" in renamed and "staircase" not in renamed  # skipped class: negative
+
+
+def test_dataset_build_from_candidates_trains_as_detect_tests(frame, tmp_path, capsys):
+    from objcat.relational.aleph import split_one_vs_rest
+    from objcat.relational.dataset import load_dataset
+    from objcat.scene.candidate_examples import NEGATIVE
+
+    folder, *_ = frame
+    out = tmp_path / "ds"
+    assert main(["dataset", "build", str(folder), "--out", str(out), "--examples",
+                 "candidates", "--json"]) == 0
+    capsys.readouterr()
+    dataset, facts = load_dataset(out)
+    assert {e.source for e in dataset.examples} == {"candidate"}
+    assert {"staircase", "box", NEGATIVE} <= set(dataset.classes)
+    pos, neg = split_one_vs_rest(dataset, "staircase")
+    assert pos and any(e.cls == NEGATIVE for e in neg)  # non-objects are negatives
+    both = tmp_path / "both"
+    assert main(["dataset", "build", str(folder), "--out", str(both), "--examples",
+                 "both", "--json"]) == 0
+    merged, _ = load_dataset(both)
+    sets = [(e.scene, e.planes) for e in merged.examples if e.source != "subset"]
+    assert len(sets) == len(set(sets))  # a ground-truth set is not a candidate again
+    assert {e.source for e in merged.examples} >= {"ground_truth", "candidate"}
+
+
+def test_detector_describes_planes_with_the_clouds_pose(frame):
+    from objcat.io import read_cloud
+    from objcat.scene.detect import description_pose
+
+    _, path, *_ = frame
+    cloud = read_cloud(path)
+    assert not np.allclose(cloud.pose, np.eye(4))  # the simulator writes the viewpoint
+    assert description_pose(cloud, None) is cloud.pose
+    other = np.eye(4)
+    assert description_pose(cloud.with_(pose=np.eye(4)), other) is other
+
+
+def _patch(normal, height, n, index):
+    """A square plane patch of n x n points, centre at ``height`` along z, normal tilted."""
+    from objcat.geometry.plane import plane_from_points
+
+    u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    a = np.cross(normal, [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(normal, a)
+    pts = (u.reshape(-1, 1) - 0.5) * a + (v.reshape(-1, 1) - 0.5) * b + [0, 0, height]
+    return plane_from_points(pts, np.arange(n * n) + 10000 * index, index, 0)
+
+
+def test_the_floor_is_the_lowest_large_upward_plane_not_a_ramps_slope():
+    up = np.array([0.0, 0.0, 1.0])
+    slope = [0.0, np.sin(np.radians(15)), np.cos(np.radians(15))]
+    # the sensor at the origin, 1 m above the floor (normals face it)
+    ramp, floor, tread = _patch(slope, -0.8, 40, 0), _patch(up, -1.0, 25, 1), \
+        _patch(up, -0.6, 30, 2)
+    assert find_floor([ramp, floor, tread], up) == [1]  # 625 points, 39 % of the ramp's
+    small = _patch(up, -1.0, 15, 1)  # 225 points, 14 %: a sliver of floor is no floor
+    assert find_floor([ramp, small, tread], up) == [0]

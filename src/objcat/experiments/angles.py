@@ -1,6 +1,7 @@
 """The paper's angle-only data set (its Metagol experiment), made from simulated scans.
 
-Each object of a simulated arena scene becomes one example: the list of its segmented
+Each simulated arena scene shows one object, whole, as a robot that has driven up to it
+sees it (:data:`ANGLE_CAMERA`), and becomes one example: the list of its segmented
 planes ordered from the floor up (height of each plane's centroid in the world frame the
 simulator records; a robot knows it from its camera pose), with the ``angle/3`` facts
 between every two planes of the list and nothing else. A staircase's list then reads
@@ -57,9 +58,16 @@ class AngleData:
 
 ANGLE_BUILD = replace(ARENA_BUILD, description=DescriptionParams())
 """The arena build with the description this experiment was measured with (the sensor
-frame's 30-degree angle bins); its scenes likewise keep the low camera and the random
-object ranges (``camera="low", catalogue="random"``), which the arena defaults left in
-issue 19."""
+frame's 30-degree angle bins) and the random object ranges (``catalogue="random"``),
+which the arena defaults left in issue 19."""
+
+
+ANGLE_CAMERA = "approach"
+"""The scans of the set: one object per scene, seen whole by a robot stopped in front of
+it (:attr:`objcat.scenes.generate.SceneConfig.approach`). With the arena's low camera
+and several objects per scene (as first measured) half of the staircases showed fewer
+than three planes: 3.6-4 m away, hidden behind other objects, or seen from the side
+(docs/experiments.md has the count)."""
 
 
 ANGLE_EXAMPLES = replace(ANGLE_BUILD, step_subsets=False, step_class=None)
@@ -97,7 +105,7 @@ def angle_dataset(scenes: int, seed: int, folder: str | Path,
     from objcat.experiments.crossval import running
     folder = Path(folder)
     spec = SimulationSpec(scenes=scenes, seed=seed, floor_classes=tuple(classes),
-                          camera="low", catalogue="random")
+                          objects=(1, 1), camera=ANGLE_CAMERA, catalogue="random")
     cache = folder / "angles.json"
     if cache.is_file():
         data = json.loads(cache.read_text())
