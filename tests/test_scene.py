@@ -313,6 +313,56 @@ def test_simulated_home_scene_second_pass_finds_tables():
     assert on_tables  # and objects were found on them
 
 
+def _home_extraction(seed: int, index: int, **params):
+    """(candidates' IoU with every object id, the frame's object ids, record, result) of
+    one simulated home scene."""
+    from objcat.scene.evaluate import overlaps
+    from objcat.scenes.generate import simulate_scene
+    from objcat.sensors.presets import get_sensor
+
+    rendering, record = simulate_scene("home", get_sensor("kinect"), seed, index)
+    robot = RobotGeometry.from_pose(np.asarray(record["camera"]["pose"]))
+    result = CandidateExtractor(**params).extract(rendering.cloud, robot)
+    ids = (rendering.cloud.labels.reshape(-1) // 10).astype(np.int64)
+    iou, _ = overlaps(ids, [c.indices for c in result.candidates])
+    return iou, ids, record, result
+
+
+def test_pedestal_tables_are_one_candidate_each():
+    # seed 1 scene 2: two round pedestal tables whose tops float over their columns
+    # (separate clusters) and whose foot plates are large enough to look like supports
+    iou, ids, record, result = _home_extraction(1, 2)
+    tables = [o["labels"][0] // 10 for o in record["objects"] if o["class"] == "table"]
+    assert len(tables) == 2
+    for t in tables:
+        assert iou[:, t].max() >= 0.85  # top, column and foot in one candidate
+        assert np.sort(iou[:, t])[-2] < 0.1  # and no second piece of it
+    own = {p.id: int(np.bincount(ids[p.indices]).argmax()) for p in result.supports}
+    for cand in result.candidates:  # no table stands on its own top or foot
+        obj = int(np.bincount(ids[cand.indices]).argmax())
+        assert obj not in tables or own[cand.support] != obj
+
+
+def test_office_chair_seat_joins_its_base():
+    # seed 1 scene 11: two office chairs seen from behind, the gas lift too thin to join
+    # the seat and backrest to the star base; a bowl on a table seen edge-on floats
+    iou, _, record, _ = _home_extraction(1, 11)
+    for obj in record["objects"]:
+        if obj["class"] in ("office_chair", "bowl"):
+            assert iou[:, obj["labels"][0] // 10].max() >= 0.5, obj["class"]
+
+
+def test_plate_well_inside_the_tables_band_is_extracted():
+    # seed 1 scene 6: a 29 cm plate whose well lies 5 mm above the table, two thirds of
+    # its points inside the table's inlier band; found by the raised mean height
+    iou, _, record, _ = _home_extraction(1, 6)
+    plate = max((o for o in record["objects"] if o["class"] == "plate"),
+                key=lambda o: o["points"])["labels"][0] // 10
+    assert iou[:, plate].max() >= 0.8
+    iou, *_ = _home_extraction(1, 6, raised_window=1)  # the band alone: the rim only
+    assert iou[:, plate].max() < 0.5
+
+
 # ------------------------------------------------------------------------ evaluation
 def test_evaluation_counts():
     from objcat.scene.pipeline import Detection, SceneResult
@@ -433,3 +483,29 @@ def test_extraction_by_class_counts_hits_per_ground_truth_class():
     assert set(rows) == {"table", "mug"}
     assert (rows["mug"]["objects"], rows["mug"]["extracted"]) == (2, 1)
     assert rows["table"]["recall"] == 1.0
+
+
+def test_a_part_spanning_its_support_belongs_to_the_host():
+    from objcat.segment.candidates import _spans
+    from objcat.segment.support import support_plane
+
+    gx, gz = np.meshgrid(np.linspace(-0.3, 0.3, 40), np.linspace(1.5, 2.0, 40))
+    seat = np.stack([gx.ravel(), np.full(gx.size, 0.5), gz.ravel()], axis=1)
+    plane = support_plane(seat, np.arange(len(seat)), 1)
+    cushion = np.stack([np.linspace(-0.28, 0.28, 200), np.full(200, 0.4),
+                        np.full(200, 1.95)], axis=1)
+    box = cushion[80:120] + [0.0, 0.0, -0.2]
+    assert _spans(cushion, plane, 0.8)  # a back cushion across the seat: the host's
+    assert not _spans(box, plane, 0.8)  # a 12 cm thing on it: an object
+
+
+def test_cut_off_sees_a_foot_below_the_picture():
+    from objcat.segment.candidates import _cut_off
+
+    h, w = 480, 640
+    rows, cols = np.mgrid[300:480, 100:110]  # a pole reaching the bottom edge
+    pole = (rows * w + cols).ravel()
+    rows, cols = np.mgrid[200:300, 300:340]  # an object standing inside the picture
+    box = (rows * w + cols).ravel()
+    assert _cut_off(pole, h, w, 3) == 1.0
+    assert _cut_off(box, h, w, 3) == 0.0
