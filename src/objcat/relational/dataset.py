@@ -18,6 +18,11 @@ A dataset is a folder: ``examples.json`` (:mod:`objcat.relational.examples`) and
 ``aleph/``. The folder is built whole in a hidden sibling and swapped in
 (:func:`objcat.io.atomic.atomic_folder`): an interrupted build leaves the previous
 dataset, never a mix of two builds.
+
+This is the one place where scenes become examples: ``objcat dataset build``, the
+experiments' datasets (:mod:`objcat.experiments.data`, which add each example's instance
+and descriptor through the :data:`SceneHook`, and their own files through ``finish``)
+and the angle-only set (:mod:`objcat.experiments.angles`) all run :func:`process_scene`.
 """
 
 from __future__ import annotations
@@ -25,9 +30,10 @@ from __future__ import annotations
 import os
 import re
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,7 +47,7 @@ from objcat.relational.examples import Example, ExampleSet, load_examples, save_
 from objcat.relational.facts import FactBase, read_facts
 from objcat.relational.params import GRIDS, SIZE_GRID, DescriptionParams
 from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
-from objcat.scenes.record import find_record
+from objcat.scenes.record import camera_pose, find_record
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, SegmentationParams
 
 EXAMPLES_FILE = "examples.json"
@@ -51,6 +57,11 @@ DATASET_ENTRIES = (EXAMPLES_FILE, FACTS_FILE, ALEPH_FOLDER)
 """What a build writes; anything else in an existing dataset folder is carried over."""
 PARTS_SUFFIX = ".parts.npz"
 PLANE_SOURCES = ("segmented", "oracle")
+EXAMPLE_SOURCES = ("ground_truth", "candidates", "both")
+"""What a build's examples are: each object's planes (``ground_truth``), the detector's
+plane-set candidates labelled from ground truth (``candidates``:
+:mod:`objcat.relational.candidate_examples`; rules learned from them are trained as
+``objcat detect`` tests them), or both."""
 
 
 def parts_path(path: str | os.PathLike[str]) -> Path:
@@ -99,6 +110,10 @@ class BuildOptions:
     """``segmented``: the planes the region growing finds; ``oracle``: every surface part
     of the simulator (``<scene>.parts.npz`` beside the scene file) fitted as one plane,
     the perfect segmentation, to measure what the description and learner reach."""
+    examples: str = "ground_truth"
+    """One of :data:`EXAMPLE_SOURCES`."""
+    min_iou: float = 0.5
+    """``candidates``: the IoU with an object that makes a candidate its positive."""
 
     def __post_init__(self) -> None:
         if self.min_steps < 1:
@@ -106,12 +121,16 @@ class BuildOptions:
         if self.planes not in PLANE_SOURCES:
             raise InputError("planes", f"must be one of {', '.join(PLANE_SOURCES)}, got "
                              f"{self.planes!r}")
+        if self.examples not in EXAMPLE_SOURCES:
+            raise InputError("examples", f"must be one of {', '.join(EXAMPLE_SOURCES)}, "
+                             f"got {self.examples!r}")
 
 
 @dataclass(frozen=True)
 class SceneExamples:
     """What one scene adds to a dataset: its facts and examples, with counts and times
-    (not :class:`objcat.scene.pipeline.SceneResult`, a frame's detections)."""
+    (not :class:`objcat.scene.pipeline.SceneResult`, a frame's detections), and per
+    example what the build's hook added (``extras``; empty without a hook)."""
 
     key: str
     facts: list
@@ -120,6 +139,28 @@ class SceneExamples:
     assigned: int
     segment_ms: float
     describe_ms: float
+    extras: tuple = ()
+
+
+@dataclass(frozen=True)
+class AnalysedScene:
+    """One scene file segmented, described and labelled: what a :data:`SceneHook` sees."""
+
+    path: Path
+    key: str
+    planes: list[Plane]
+    facts: FactBase
+    truth: GroundTruth
+    owners: dict[int, int]
+    """Plane index -> the object holding most of its points (:func:`plane_owners`)."""
+
+
+SceneHook = Callable[[AnalysedScene, list[Example]], tuple[list[Example], list]]
+"""What a caller adds to the build of each scene (the experiments: each example's
+physical instance and plane-set descriptor): given the scene and its ground-truth
+examples, the examples to keep and one extra per kept example. It runs in the worker
+that analysed the scene, beside the planes, so it must pickle (a module-level function
+or a frozen dataclass instance)."""
 
 
 ARENA_RENAME = (("pitch_ramp", "ramp"), ("roll_ramp", "ramp"))
@@ -238,14 +279,36 @@ def analyse_scene_file(path: str, number: int, options: BuildOptions
     return planes, facts, truth, (1000 * (middle - start), 1000 * (end - middle))
 
 
-def process_scene(item: tuple[str, int, str], options: BuildOptions) -> SceneExamples:
-    """Segment, describe and label one scene file (a task for the executor)."""
+def process_scene(item: tuple[str, int, str], options: BuildOptions,
+                  hook: SceneHook | None = None) -> SceneExamples:
+    """Segment, describe and label one scene file (a task for the executor); ``hook``
+    filters the examples and adds an extra per example."""
     path, number, key = item
     planes, facts, truth, (segment_ms, describe_ms) = analyse_scene_file(path, number, options)
-    examples = scene_examples(key, planes, truth, options)
-    assigned = len(plane_owners(planes, truth.object_ids))
-    return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), assigned,
-                       segment_ms, describe_ms)
+    examples = [] if options.examples == "candidates" else \
+        scene_examples(key, planes, truth, options)
+    if options.examples != "ground_truth":
+        given = {e.planes for e in examples}  # "both": a set keeps its ground-truth label
+        examples += [e for e in scan_candidate_examples(key, path, planes, truth, options)
+                     if e.planes not in given]
+    owners = plane_owners(planes, truth.object_ids)
+    extras: list = []
+    if hook is not None:
+        examples, extras = hook(AnalysedScene(Path(path), key, planes, facts, truth, owners),
+                                examples)
+    return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), len(owners),
+                         segment_ms, describe_ms, tuple(extras))
+
+
+def scan_candidate_examples(key: str, path: str, planes: Sequence[Plane], truth: GroundTruth,
+                            options: BuildOptions) -> list[Example]:
+    """The detector's candidates of one scan as examples, formed with the pose the
+    detector gets (the scene's record) and the description's adjacency gap."""
+    from objcat.relational.candidate_examples import candidate_examples  # SciPy: not at start-up
+
+    return candidate_examples(key, planes, truth, camera_pose(path),
+                              options.description.adjacency_gap, dict(options.rename),
+                              options.skip_classes, options.min_iou)
 
 
 def write_dataset(out: Path, dataset: ExampleSet, facts: FactBase) -> None:
@@ -268,20 +331,49 @@ def scene_files(folder: str | os.PathLike[str]) -> list[Path]:
     return files
 
 
-def _stored_path(file: Path, out_dir: Path) -> str:
+def _stored_path(file: Path, out_dir: Path | None) -> str:
     file = file.resolve()
+    if out_dir is None:
+        return str(file)
     try:
         return str(file.relative_to(out_dir.resolve()))
     except ValueError:
         return str(file)
 
 
+class Build(NamedTuple):
+    """What a build wrote: the examples, their fact base and each scene's part."""
+
+    dataset: ExampleSet
+    facts: FactBase
+    scenes: list[SceneExamples]
+
+    @property
+    def extras(self) -> dict[str, object]:
+        """Example id -> what the build's hook added for it (of the examples kept)."""
+        out: dict[str, object] = {}
+        for scene in self.scenes:
+            for example, extra in zip(scene.examples, scene.extras, strict=True):
+                out.setdefault(example.id, extra)
+        return out
+
+
+Finish = Callable[[Path, Build], None]
+"""Writes a caller's own files into the dataset folder being built (before it is
+swapped in), e.g. the experiments' ``extras.json`` and ``spec.json``."""
+
+
 def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str],
                   options: BuildOptions | None = None, executor: Executor | None = None,
-                  *, aleph: bool = False
-                  ) -> tuple[ExampleSet, FactBase, list[SceneExamples]]:
-    """Build and write a dataset folder from scene files (with ``aleph``, the ALEPH files
-    in its ``aleph/``); returns what was written. The folder appears whole or not at all.
+                  *, aleph: bool = False, hook: SceneHook | None = None,
+                  finish: Finish | None = None, own: Sequence[str] = (),
+                  relative_paths: bool = True) -> Build:
+    """Build and write a dataset folder from scene files; returns what was written. The
+    folder appears whole or not at all: ``examples.json``, ``facts.pl``, with ``aleph``
+    the ALEPH files in its ``aleph/``, and whatever ``finish`` writes (its entries named
+    in ``own``); other entries of an existing folder are carried over. ``hook`` runs on
+    every scene (:data:`SceneHook`). Scene files below the folder are stored relative to
+    it unless not ``relative_paths``. An example id seen twice keeps its first example.
     """
     options = options or BuildOptions()
     out = check_output(out_dir, folder=True)
@@ -289,28 +381,32 @@ def build_dataset(files: Sequence[str | os.PathLike[str]], out_dir: str | os.Pat
                          description=options.description.to_dict())
     items = []
     for file in map(Path, files):
-        dataset = dataset.add_scene(file.stem, _stored_path(file, out))
+        dataset = dataset.add_scene(file.stem, _stored_path(file, out if relative_paths
+                                                            else None))
         # absolute, so that workers started in another folder find the file too
         items.append((str(file.resolve()), dataset.scene(file.stem).number, file.stem))
     if len(items) != len({key for _, _, key in items}):
         raise InputError(out, "two scene files share a name; scene keys must be unique")
     executor = executor or Executor()
     facts = FactBase()
-    examples: list[Example] = []
+    examples: dict[str, Example] = {}
     results = []
     with executor:
-        for result in executor.imap(process_scene, items, options, desc="scenes"):
+        for result in executor.imap(process_scene, items, options, hook, desc="scenes"):
             facts.extend(FactBase.from_json(result.facts))
-            examples += result.examples
+            for example in result.examples:
+                examples.setdefault(example.id, example)
             results.append(result)
-    dataset = dataset.with_examples(dict.fromkeys(examples))  # drop duplicates, keep order
-    with atomic_folder(out, DATASET_ENTRIES) as tmp:
-        write_dataset(tmp, dataset, facts)
+    build = Build(dataset.with_examples(examples.values()), facts, results)
+    with atomic_folder(out, DATASET_ENTRIES + tuple(own)) as tmp:
+        write_dataset(tmp, build.dataset, facts)
         if aleph:
             from objcat.relational.aleph import write_aleph  # aleph imports this module
 
-            write_aleph(dataset, facts, tmp / ALEPH_FOLDER)
-    return dataset, facts, results
+            write_aleph(build.dataset, facts, tmp / ALEPH_FOLDER)
+        if finish is not None:
+            finish(tmp, build)
+    return build
 
 
 def load_dataset(folder: str | os.PathLike[str]) -> tuple[ExampleSet, FactBase]:
