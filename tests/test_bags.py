@@ -60,6 +60,30 @@ def test_mosd_pointcloud2_round_trip(tmp_path, mosd_frames, name):
     assert [f.timestamp for f in frames] == [0.0, 0.1]
 
 
+def test_compiled_backprojection_is_numpys(mosd_frames):
+    """The bag reader's one-pass kernel gives the points of Intrinsics.backproject bit for
+    bit: from uint16 millimetres (either byte order, padded rows) and float metres."""
+    from objcat.geometry.backproject import backproject_units
+
+    cloud = mosd_frames[0]
+    camera = fit_intrinsics(cloud.points)
+    z = cloud.points[..., 2]
+    mm = np.where(np.isfinite(z), np.rint(np.nan_to_num(z) * 1000), 0).astype("<u2")
+    mm[0, :5] = 65535
+    reference = camera.backproject(mm.astype(np.float32) * np.float32(1e-3))
+    padded = np.zeros((mm.shape[0], mm.shape[1] + 3), dtype="<u2")
+    padded[:, :mm.shape[1]] = mm
+    for raw in (mm, mm.astype(">u2"), padded[:, :mm.shape[1]]):
+        assert np.array_equal(backproject_units(camera, raw, 1e-3), reference,
+                              equal_nan=True)
+    metres = z.copy()
+    metres[1, :4] = (0.0, -1.0, np.inf, np.nan)
+    assert np.array_equal(backproject_units(camera, metres), camera.backproject(metres),
+                          equal_nan=True)
+    with pytest.raises(InputError, match="does not match"):
+        backproject_units(camera, mm[:-1])
+
+
 @pytest.mark.parametrize("name", BAG_NAMES[:2])
 def test_depth_with_camera_info_matches_pcd(tmp_path, mosd_frames, name):
     path = tmp_path / name

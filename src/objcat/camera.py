@@ -50,7 +50,7 @@ class Intrinsics:
                              f"{self.height} x {self.width}")
         # written in place into one (H, W, 3) block: a stream of VGA frames spends its
         # reading time here, and np.stack of three temporaries took longer
-        x_ratio, y_ratio = _pixel_ratios(self)
+        x_ratio, y_ratio = pixel_ratios(self)
         points = np.empty((self.height, self.width, 3), dtype=np.float32)
         z = points[..., 2]
         np.copyto(z, depth)
@@ -92,7 +92,7 @@ def _integer(value: object) -> int:
 
 
 @functools.lru_cache(maxsize=16)
-def _pixel_ratios(camera: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+def pixel_ratios(camera: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
     """(u - cx) / fx per column and (v - cy) / fy per row, float32 (read-only, cached)."""
     u = np.arange(camera.width, dtype=np.float32)
     v = np.arange(camera.height, dtype=np.float32)

@@ -447,8 +447,11 @@ def _image_rows(message, channels: int, itemsize: int, source) -> np.ndarray:
     return data[: step * height].reshape(height, step)[:, :row]
 
 
-def depth_image_metres(message, source: str | os.PathLike[str] = "Image") -> np.ndarray:
-    """A depth ``sensor_msgs/Image`` (16UC1 mm or 32FC1 m) as float32 metres, NaN = none."""
+def depth_image_units(message, source: str | os.PathLike[str] = "Image"
+                      ) -> tuple[np.ndarray, float]:
+    """A depth ``sensor_msgs/Image`` as it was sent, (H, W) ``uint16`` or float32 in the
+    message's byte order (a view of its buffer where the rows are unpadded), and the
+    metres per unit (1e-3 for 16UC1/mono16 millimetres, 1 for 32FC1 metres)."""
     encoding = str(message.encoding)
     if encoding not in DEPTH_ENCODINGS:
         raise InputError(source, f"image encoding {encoding!r} is not depth (known: "
@@ -456,7 +459,12 @@ def depth_image_metres(message, source: str | os.PathLike[str] = "Image") -> np.
     code, scale = DEPTH_ENCODINGS[encoding]
     dtype = np.dtype((">" if message.is_bigendian else "<") + code)
     rows = _image_rows(message, 1, dtype.itemsize, source)
-    raw = np.ascontiguousarray(rows).view(dtype)
+    return np.ascontiguousarray(rows).view(dtype), scale
+
+
+def depth_image_metres(message, source: str | os.PathLike[str] = "Image") -> np.ndarray:
+    """A depth ``sensor_msgs/Image`` (16UC1 mm or 32FC1 m) as float32 metres, NaN = none."""
+    raw, scale = depth_image_units(message, source)
     depth = raw.astype(np.float32)
     if scale != 1.0:
         depth *= np.float32(scale)
@@ -804,6 +812,8 @@ class BagFrames:
             yield self._frame(pending, camera, frame_type)
 
     def _frame(self, pending: _Pending, camera: Intrinsics | None, frame_type):
+        from objcat.geometry.backproject import backproject_units
+
         message = pending.message
         where = f"{self.path}:{self.topics.frames}#{pending.index}"
         if self.topics.msgtype == POINTCLOUD2:
@@ -815,7 +825,7 @@ class BagFrames:
             if camera is None:
                 raise InputError(where, "depth image arrived before any CameraInfo: give "
                                  "the camera with --intrinsics FILE.json")
-            depth = depth_image_metres(message, where)
+            depth, scale = depth_image_units(message, where)
             if depth.shape != (camera.height, camera.width):
                 raise InputError(where, f"depth image is {depth.shape[1]} x "
                                  f"{depth.shape[0]} but the camera is {camera.width} x "
@@ -824,7 +834,9 @@ class BagFrames:
             if pending.colour is not None:
                 rgb = colour_image_rgb(pending.colour, where)
                 colors = rgb if rgb.shape[:2] == depth.shape else None
-            cloud = Cloud(points=camera.backproject(depth), colors=colors, intrinsics=camera)
+            # straight from the message's millimetres into the organized points
+            cloud = Cloud(points=backproject_units(camera, depth, scale), colors=colors,
+                          intrinsics=camera)
         pose_source = None
         if pending.pose is not None:
             pose_source, pose = pending.pose
