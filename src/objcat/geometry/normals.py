@@ -221,19 +221,61 @@ def _organized_surfels(points: np.ndarray, scale_per_m: float, min_px: int, max_
     for v in numba.prange(h):
         base = (v + pad) * wp + pad
         out_start = (v + 1) * (w + 2) + 1
-        u = 0
+        lead = _invalid_end(z, base, 0, w)  # a row-start hole: whole blocks skipped
+        u = lead if lead == w else lead // _BLOCK * _BLOCK
+        _invalid(x, y, z, flat, curvature, base, out_start, 0, u)
         while u < w:  # runs of equal stencil width (invalid pixels join any run)
-            end = u
-            while end < w and not z[base + end] == z[base + end]:
-                end += 1
-            s = _stencil(z[base + end], scale_per_m, min_px, max_px) if end < w else min_px
+            end = _invalid_end(z, base, u, w)
+            s = _stencil(z[base + end], scale_per_m, min_px, max_px)
+            last = end  # one past the run's last pixel with depth
             while end < w and (not z[base + end] == z[base + end] or _stencil(
                     z[base + end], scale_per_m, min_px, max_px) == s):
+                if z[base + end] == z[base + end]:
+                    last = end + 1
                 end += 1
-            _run(x, y, z, flat, curvature, base, out_start, u, end, s, max(1, s // 2), band,
-                 wp, max_depth_change)
+            # the run's trailing hole is cut off in whole blocks from its start, so that
+            # each pixel with depth stays where it was in the vector loop (see _BLOCK)
+            cut = -(-(last - u) // _BLOCK) * _BLOCK
+            stop = u + cut if cut <= (end - u) // _BLOCK * _BLOCK else end
+            _run(x, y, z, flat, curvature, base, out_start, u, stop, s, max(1, s // 2),
+                 band, wp, max_depth_change)
+            _invalid(x, y, z, flat, curvature, base, out_start, stop, end)
             u = end
     return out, curvature
+
+
+#: Pixels without depth are written as such, not run through the stencil, in holes this
+#: many pixels long (or longer, in whole multiples): a Kinect frame has 35-45 % of its
+#: pixels in holes and out-of-range areas (mOSD learn), most in long ones, and the
+#: stencil's result there is fixed (no tangent: NaN normal and curvature). Under fastmath
+#: the vectorised loop body and its scalar remainder round differently in the last bit,
+#: so a pixel with depth must keep its place relative to the vector steps of its run:
+#: holes are cut from a run's start or end only in multiples of this block, a multiple of
+#: every vector step (AVX2 or AVX-512 lanes times LLVM's unroll), which keeps every
+#: surfel bit for bit as without the cut.
+_BLOCK = 64
+
+
+@numba.njit(cache=True, inline="always")
+def _invalid_end(z: np.ndarray, base: int, u: int, w: int) -> int:
+    """The first pixel at or after u of the row starting at ``base`` with a depth."""
+    while u < w and not z[base + u] == z[base + u]:
+        u += 1
+    return u
+
+
+@numba.njit(cache=True)
+def _invalid(x: np.ndarray, y: np.ndarray, z: np.ndarray, o: np.ndarray, curv: np.ndarray,
+             base: int, out_start: int, u0: int, u1: int) -> None:
+    """Surfels of pixels u0..u1-1 without depth, exactly as :func:`_write` makes them
+    there (the point as it is, NaN normal and curvature), without the stencil."""
+    nan = np.float32(np.nan)
+    for u in range(u0, u1):
+        c, q = base + u, out_start + u
+        k = SURFEL_CHANNELS * q
+        o[k], o[k + 1], o[k + 2] = x[c], y[c], z[c]
+        o[k + 3] = o[k + 4] = o[k + 5] = o[k + 6] = curv[q] = nan
+        o[k + 7] = 0.0
 
 
 def organized_surfels(points: np.ndarray, scale_per_m: float = 6.0, min_px: int = 2,
