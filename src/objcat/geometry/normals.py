@@ -187,19 +187,29 @@ def _stencil(z: float, scale_per_m: float, min_px: int, max_px: int) -> int:
 def _padded_planes(points: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flat x, y, z planes of an (H, W, 3) cloud with a NaN border ``pad`` pixels wide:
     every stencil sample is then a plain load (outside the image it is NaN and fails the
-    depth test like an invalid pixel)."""
+    depth test like an invalid pixel). One pass over the points, each read once."""
     h, w = points.shape[0], points.shape[1]
     wp = w + 2 * pad
     planes = np.empty((3, (h + 2 * pad) * wp), dtype=np.float32)
-    planes[:, :pad * wp] = np.nan
-    planes[:, (h + pad) * wp:] = np.nan
+    x, y, z = planes[0], planes[1], planes[2]
+    nan = np.float32(np.nan)
+    # the top rows and the first row's left border (all of it for an empty image)
+    border = pad * wp + pad if h > 0 else planes.shape[1]
+    x[:border] = nan
+    y[:border] = nan
+    z[:border] = nan
     for v in range(h):
-        row = (v + pad) * wp
-        planes[:, row:row + pad] = np.nan
-        planes[:, row + pad + w:row + wp] = np.nan
-        for c in range(3):
-            planes[c, row + pad:row + pad + w] = points[v, :, c]
-    return planes[0], planes[1], planes[2]
+        row = (v + pad) * wp + pad
+        for u in range(w):
+            x[row + u] = points[v, u, 0]
+            y[row + u] = points[v, u, 1]
+            z[row + u] = points[v, u, 2]
+        # this row's right border and the next row's left one (or the bottom rows')
+        tail = row + w + 2 * pad if v < h - 1 else planes.shape[1]
+        x[row + w:tail] = nan
+        y[row + w:tail] = nan
+        z[row + w:tail] = nan
+    return x, y, z
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
