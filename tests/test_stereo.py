@@ -148,3 +148,68 @@ def test_folder_of_pairs_streams_like_depth(tmp_path, scene_pair, capsys):
     lines = (tmp_path / "out" / f"{tmp_path.name}_planes.jsonl").read_text().splitlines()
     assert [json.loads(line)["frame"] for line in lines] == ["000", "001"]
     assert all(json.loads(line)["planes"] for line in lines)
+
+
+@pytest.mark.parametrize("name", ["pairs.bag", "pairs.mcap"])
+def test_bag_of_pairs_streams_like_depth(tmp_path, scene_pair, capsys, name):
+    """Left/right Image topics with their CameraInfos (baseline from the right one's P[3]),
+    written by the rosbags writer into a ROS 1 and a ROS 2 bag, come back as the clouds
+    of the pairs, paired by header stamp whichever image was recorded first."""
+    from objcat.io.bags import IMAGE, BagWriter, colour_image_message
+    from objcat.sensors.recordings import open_frames
+    from objcat.sensors.stereo import stereo_cloud
+
+    left, right, _ = scene_pair
+    t0 = 1_700_000_000 * 10**9
+    path = tmp_path / name
+    with BagWriter(path) as bag:
+        bag.write_stereo("/stereo", left, right, CALIB.intrinsics, CALIB.baseline, t0)
+        late = t0 + 10**8  # its right image 50 ms later: no pair, skipped
+        bag.write("/stereo/left/image_rect",
+                  colour_image_message(left, bag.typestore, late, "camera"), IMAGE, late)
+        bag.write("/stereo/right/image_rect",
+                  colour_image_message(right, bag.typestore, late + 5 * 10**7, "camera"),
+                  IMAGE, late + 5 * 10**7)
+        first = t0 + 2 * 10**8  # the right image recorded before the left one
+        bag.write("/stereo/right/image_rect",
+                  colour_image_message(right, bag.typestore, first, "camera"), IMAGE, first)
+        bag.write("/stereo/left/image_rect",
+                  colour_image_message(left, bag.typestore, first, "camera"), IMAGE, first)
+    frames = list(open_frames(path))
+    assert [f.index for f in frames] == [0, 2]
+    want = stereo_cloud(left, right, CALIB)
+    valid = np.isfinite(want.points[..., 2])
+    assert valid.mean() > 0.5
+    for frame in frames:
+        assert frame.cloud.intrinsics == CALIB.intrinsics
+        got = frame.cloud.points
+        assert np.array_equal(np.isfinite(got[..., 2]), valid)
+        assert np.allclose(got[valid], want.points[valid], rtol=1e-6, atol=0)
+    code = main(["segment", str(path), "--topic", "/stereo/left/image_rect", "--right-topic",
+                 "/stereo/right/image_rect", "--preset", "stereo", "--every", "2",
+                 "--out", str(tmp_path / "out"), "--png-every", "0", "--json"])
+    assert code == 0 and json.loads(capsys.readouterr().out)["frames"] == 2
+
+
+def test_bag_of_pairs_bad_input(tmp_path, capsys):
+    from objcat.io.bags import IMAGE, BagFrames, BagWriter, colour_image_message
+
+    grey = np.zeros((8, 16), np.uint8)
+    camera = CALIB.intrinsics.scaled(0.025)
+    path = tmp_path / "pairs.bag"
+    with BagWriter(path) as bag:
+        bag.write_stereo("/stereo", grey, grey, camera, 0.1, 0)
+    with pytest.raises(InputError, match="stereo pair: open it with"):
+        BagFrames(path)  # the io layer has no matcher
+    bare = tmp_path / "bare.bag"
+    with BagWriter(bare) as bag:
+        for side in ("left", "right"):
+            bag.write(f"/stereo/{side}/image_rect",
+                      colour_image_message(grey, bag.typestore, 0, "camera"), IMAGE, 0)
+    code = main(["segment", str(bare), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "bare.bag" in err and "need a CameraInfo each" in err
+    code = main(["segment", str(path), "--right-topic", "/nope", "--out",
+                 str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "'/nope' is not an Image topic" in err and "/stereo/left" in err

@@ -12,6 +12,11 @@ the chosen topic at a time, so a long recording is processed in constant memory:
   same namespace (``/cam/depth/image_raw`` -> ``/cam/depth/camera_info``) or through
   ``--intrinsics``; a colour image of the same size (``rgb8``, ``bgr8``, ``rgba8``,
   ``bgra8``, ``mono8``) recorded within ``COLOUR_TOLERANCE_S`` becomes ``Cloud.colors``.
+- Rectified stereo pairs: a left and a right ``sensor_msgs/Image`` (``mono8``, ``rgb8``,
+  ``bgr8``) paired by header stamp within ``STEREO_TOLERANCE_S``, with the CameraInfo of
+  each camera (the left's projection matrix P is the rectified camera, the right's
+  ``P[3] = -fx * baseline`` gives the baseline, as ROS's stereo_image_proc reads it); the
+  matcher lives in :mod:`objcat.sensors.stereo` (``StereoBagFrames``), above this layer.
 - ``/tf`` (``tf2_msgs/TFMessage``, ``/tf_static`` too) gives the camera's pose: the chain
   from the image's ``frame_id`` up to the root of the tree becomes ``Cloud.pose``
   (sensor-to-world, as a simulator's pose). Without tf, a ``sensor_msgs/Imu`` orientation
@@ -44,6 +49,10 @@ FRAME_TYPES = (POINTCLOUD2, IMAGE)
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 #: a colour image belongs to the depth image recorded within this many seconds
 COLOUR_TOLERANCE_S = 0.02
+#: a left and a right image whose header stamps differ by at most this many seconds are
+#: one stereo pair (a stereo driver stamps both with the same capture time)
+STEREO_TOLERANCE_S = 0.02
+STEREO_ENCODINGS = ("mono8", "rgb8", "bgr8", "rgba8", "bgra8")
 DEPTH_ENCODINGS = {"16UC1": ("u2", 1e-3), "mono16": ("u2", 1e-3), "32FC1": ("f4", 1.0)}
 COLOUR_ENCODINGS = {"rgb8": (3, [0, 1, 2]), "bgr8": (3, [2, 1, 0]), "rgba8": (4, [0, 1, 2]),
                     "bgra8": (4, [2, 1, 0]), "mono8": (1, [0, 0, 0])}
@@ -495,14 +504,41 @@ def camera_info_intrinsics(message, source: str | os.PathLike[str] = "CameraInfo
                       float(k[2]), float(k[5]))
 
 
-def intrinsics_camera_info(camera: Intrinsics, typestore, stamp: int, frame_id: str):
-    """A ``sensor_msgs/CameraInfo`` for a distortion-free pinhole camera."""
+def _camera_array(message, name: str) -> np.ndarray:
+    """CameraInfo's ``k``/``p`` (ROS 2) or ``K``/``P`` (ROS 1) as floats."""
+    value = getattr(message, name, None)
+    return np.asarray(value if value is not None else getattr(message, name.upper()),
+                      dtype=float)
+
+
+def stereo_camera_info(left, right, source: str | os.PathLike[str] = "CameraInfo"
+                       ) -> tuple[Intrinsics, float]:
+    """The rectified left camera and the baseline (m) of a stereo pair's CameraInfos, as
+    ROS defines them: the left's projection matrix P is the rectified camera (its K if P
+    is empty) and the right's ``P[3] = Tx = -fx' * baseline``."""
+    p_left, p_right = _camera_array(left, "p"), _camera_array(right, "p")
+    if p_left.size != 12 or p_left[0] <= 0 or p_left[5] <= 0:
+        camera = camera_info_intrinsics(left, source)
+    else:
+        camera = Intrinsics(int(left.width), int(left.height), float(p_left[0]),
+                            float(p_left[5]), float(p_left[2]), float(p_left[6]))
+    if p_right.size != 12 or p_right[0] <= 0 or not -p_right[3] > 0:
+        raise InputError(source, "the right camera's CameraInfo has no baseline: its "
+                         f"projection matrix P needs P[3] = -fx * baseline < 0 (P = "
+                         f"{p_right.tolist()})")
+    return camera, float(-p_right[3] / p_right[0])
+
+
+def intrinsics_camera_info(camera: Intrinsics, typestore, stamp: int, frame_id: str,
+                           tx: float = 0.0):
+    """A ``sensor_msgs/CameraInfo`` for a distortion-free pinhole camera; ``tx`` is P[3]
+    (``-fx * baseline`` for the right camera of a rectified stereo pair)."""
     types = typestore.types
     info = types[CAMERA_INFO]
     names = info.__dataclass_fields__
     upper = "K" in names
     k = np.array([camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1], dtype=float)
-    p = np.array([camera.fx, 0, camera.cx, 0, 0, camera.fy, camera.cy, 0, 0, 0, 1, 0],
+    p = np.array([camera.fx, 0, camera.cx, tx, 0, camera.fy, camera.cy, 0, 0, 0, 1, 0],
                  dtype=float)
     arrays = {"D": np.zeros(5), "K": k, "R": np.eye(3).reshape(-1), "P": p}
     roi = types["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0,
@@ -531,9 +567,21 @@ def depth_image_message(depth_m: np.ndarray, typestore, stamp: int, frame_id: st
 
 
 def colour_image_message(rgb: np.ndarray, typestore, stamp: int, frame_id: str):
-    """An ``rgb8`` ``sensor_msgs/Image``."""
-    return _image_message(np.ascontiguousarray(rgb, dtype=np.uint8), "rgb8", typestore,
+    """An ``rgb8`` ``sensor_msgs/Image``, or ``mono8`` for an (H, W) grey image."""
+    pixels = np.ascontiguousarray(rgb, dtype=np.uint8)
+    return _image_message(pixels, "mono8" if pixels.ndim == 2 else "rgb8", typestore,
                           stamp, frame_id)
+
+
+def stereo_image(message, source: str | os.PathLike[str] = "Image") -> np.ndarray:
+    """One image of a stereo pair: (H, W) uint8 for ``mono8``, else (H, W, 3) RGB."""
+    encoding = str(message.encoding)
+    if encoding not in STEREO_ENCODINGS:
+        raise InputError(source, f"image encoding {encoding!r} is not a stereo camera's "
+                         f"(known: {', '.join(STEREO_ENCODINGS)})")
+    if encoding == "mono8":
+        return np.ascontiguousarray(_image_rows(message, 1, 1, source))
+    return colour_image_rgb(message, source)
 
 
 def _image_message(pixels: np.ndarray, encoding: str, typestore, stamp: int, frame_id: str):
@@ -620,6 +668,12 @@ class BagTopics:
     colour: str | None
     tf: tuple[str, ...]
     imu: str | None
+    right: str | None = None  # a stereo pair's right image (frames: the left one)
+    right_info: str | None = None
+
+    @property
+    def stereo(self) -> bool:
+        return self.right is not None
 
 
 def _namespace(topic: str) -> str:
@@ -631,12 +685,68 @@ def _listing(types: dict[str, str]) -> str:
         "none"
 
 
+def _camera_info_of(types: dict[str, str], topic: str) -> str | None:
+    """The CameraInfo topic of an image topic: the one in its namespace, else the only one."""
+    infos = sorted(t for t, m in types.items() if m == CAMERA_INFO)
+    same = [t for t in infos if _namespace(t) == _namespace(topic)]
+    return same[0] if same else (infos[0] if len(infos) == 1 else None)
+
+
+def _stereo_topics(types: dict[str, str], topic: str | None, right_topic: str | None,
+                   source) -> tuple[str, str] | None:
+    """(left, right) image topics of a stereo pair: ``right_topic`` given; else, with no
+    ``topic``, the only Image topics named left and right (when nothing names depth);
+    with a ``topic`` naming left, the same name with right, if the bag has it."""
+    images = sorted(t for t, m in types.items() if m == IMAGE)
+    if right_topic is not None:
+        if types.get(right_topic) != IMAGE:
+            raise InputError(source, f"right topic {right_topic!r} is not an Image topic "
+                             f"(topics: {_listing(types)})")
+        if topic is None:
+            lefts = [t for t in images if "left" in t.lower() and t != right_topic]
+            if len(lefts) != 1:
+                raise InputError(source, "--right-topic needs the left image's --topic "
+                                 f"(topics: {_listing(types)})")
+            topic = lefts[0]
+        return topic, right_topic
+    if topic is None:
+        if any("depth" in t.lower() or m == POINTCLOUD2 for t, m in types.items()
+               if m in FRAME_TYPES):
+            return None
+        lefts = [t for t in images if "left" in t.lower()]
+        rights = [t for t in images if "right" in t.lower()]
+        return (lefts[0], rights[0]) if len(lefts) == 1 and len(rights) == 1 else None
+    if types.get(topic) == IMAGE and "left" in topic:
+        right = topic.replace("left", "right")
+        if types.get(right) == IMAGE:
+            return topic, right
+    return None
+
+
 def choose_topics(types: dict[str, str], topic: str | None, source,
-                  colour_topic: str | None = None) -> BagTopics:
+                  colour_topic: str | None = None, right_topic: str | None = None
+                  ) -> BagTopics:
     """Which topics make the frames: ``topic`` (default: the only PointCloud2/Image topic,
     or the only one of them named ``depth`` or of type PointCloud2), its
-    CameraInfo, an aligned colour image, tf and IMU. Unknown topics list what the bag has."""
+    CameraInfo, an aligned colour image, tf and IMU; or a stereo pair's left (``topic``)
+    and right (``right_topic``) images with their CameraInfos (by default the only Image
+    topics named left and right). Unknown topics list what the bag has."""
     candidates = sorted(t for t, m in types.items() if m in FRAME_TYPES)
+    pair = _stereo_topics(types, topic, right_topic, source)
+    if pair is not None:
+        topic, right = pair
+        if types.get(topic) != IMAGE:
+            raise InputError(source, f"has no Image topic {topic!r} for the left camera "
+                             f"(topics: {_listing(types)})")
+        tf = tuple(sorted(t for t, m in types.items() if m == TF_MESSAGE))
+        imus = sorted(t for t, m in types.items() if m == IMU)
+        left_info, right_info = _camera_info_of(types, topic), _camera_info_of(types, right)
+        if left_info is None or right_info is None or left_info == right_info:
+            raise InputError(source, f"stereo topics {topic!r} and {right!r} need a "
+                             "CameraInfo each, in their namespaces (the right one's P "
+                             f"gives the baseline) (topics: {_listing(types)})")
+        return BagTopics(topic, IMAGE, left_info, None, tf, imus[0] if imus else None,
+                         right, right_info)
     if topic is None:
         if len(candidates) > 1:  # a depth camera's bag also holds its colour image
             named = [t for t in candidates if "depth" in t.lower() or
@@ -654,9 +764,7 @@ def choose_topics(types: dict[str, str], topic: str | None, source,
                          f"Image (frame topics: {', '.join(candidates) or 'none'})")
     info = colour = None
     if types[topic] == IMAGE:
-        infos = sorted(t for t, m in types.items() if m == CAMERA_INFO)
-        same = [t for t in infos if _namespace(t) == _namespace(topic)]
-        info = same[0] if same else (infos[0] if len(infos) == 1 else None)
+        info = _camera_info_of(types, topic)
         if colour_topic is not None:
             if types.get(colour_topic) != IMAGE:
                 raise InputError(source, f"colour topic {colour_topic!r} is not an Image "
@@ -681,6 +789,8 @@ class _Pending:
     colour: object | None = None
     colour_dt: float = np.inf
     pose: tuple[str, np.ndarray] | None = None
+    right: object | None = None  # a stereo pair's right image
+    right_dt: float = np.inf
 
 
 def _pose_now(tree: TransformTree, pose_imu: np.ndarray | None, frame_id: str
@@ -699,11 +809,20 @@ class BagFrames:
     ``start``/``end`` are seconds from the bag's first message. Iterating yields
     :class:`objcat.io.frames.Frame` values; a damaged bag raises one InputError that says
     how many frames came before the damage (those were already yielded and used).
+
+    A stereo pair's topics (``right_topic``, or left/right Image topics found by name) are
+    paired here, and matched by a subclass that has a matcher
+    (:class:`objcat.sensors.stereo.StereoBagFrames`, which the commands open); a left
+    image without a right one within ``STEREO_TOLERANCE_S`` is skipped.
     """
+
+    #: whether :meth:`_stereo_cloud` matches pairs (the sensor layer's subclass)
+    matches_stereo = False
 
     def __init__(self, path: str | os.PathLike[str], topic: str | None = None, every: int = 1,
                  start: float | None = None, end: float | None = None,
-                 intrinsics: Intrinsics | None = None, colour_topic: str | None = None):
+                 intrinsics: Intrinsics | None = None, colour_topic: str | None = None,
+                 right_topic: str | None = None):
         if every < 1:
             raise InputError("--every", f"must be >= 1, got {every}")
         if start is not None and end is not None and end <= start:
@@ -715,8 +834,12 @@ class BagFrames:
         try:
             types = {name: info.msgtype or "?" for name, info in reader.topics.items()}
             self.counts = {name: info.msgcount for name, info in reader.topics.items()}
-            self.topics = choose_topics(types, topic, self.path, colour_topic)
+            self.topics = choose_topics(types, topic, self.path, colour_topic, right_topic)
             self._origin = reader.start_time
+            if self.topics.stereo and not self.matches_stereo:
+                raise InputError(self.path, f"{self.topics.frames} and {self.topics.right} "
+                                 "are a stereo pair: open it with objcat.sensors.recordings"
+                                 ".open_frames, which has the matcher")
         except BaseException:
             reader.close()
             raise
@@ -767,11 +890,15 @@ class BagFrames:
 
     def _frames(self, reader, frame_type) -> Iterator:
         topics = self.topics
-        wanted = {topics.frames, topics.camera_info, topics.colour, topics.imu, *topics.tf}
+        wanted = {topics.frames, topics.camera_info, topics.colour, topics.imu, *topics.tf,
+                  topics.right, topics.right_info}
         connections = [c for c in reader.connections if c.topic in wanted]
         lo = None if self.start is None else self._origin + int(self.start * 1e9)
         hi = None if self.end is None else self._origin + int(self.end * 1e9)
         tree, camera, pose_imu = TransformTree(), self.intrinsics, None
+        infos: dict[str, object] = {}  # a stereo pair's latest CameraInfo messages
+        rights: list[tuple[int, object]] = []  # right images that came before their left
+        tolerance = int(STEREO_TOLERANCE_S * 1e9)
         pending: _Pending | None = None
         seen = 0
         messages = reader.messages(connections, start=lo, stop=hi)
@@ -782,7 +909,7 @@ class BagFrames:
                 break
             except _read_errors():
                 if pending is not None:  # the frame read before the damage is whole
-                    yield self._frame(pending, camera, frame_type)
+                    yield from self._complete(pending, camera, infos, frame_type)
                 raise
             topic = connection.topic
             if topic == topics.frames:
@@ -790,10 +917,29 @@ class BagFrames:
                 if (seen - 1) % self.every:
                     continue
                 if pending is not None:
-                    yield self._frame(pending, camera, frame_type)
+                    yield from self._complete(pending, camera, infos, frame_type)
                 message = reader.deserialize(raw, connection.msgtype)
                 pending = _Pending(seen - 1, stamp, message,
                                    pose=_pose_now(tree, pose_imu, message.header.frame_id))
+                if topics.stereo:
+                    left_ns = stamp_ns(message)
+                    near = [(abs(ns - left_ns), k) for k, (ns, _) in enumerate(rights)
+                            if abs(ns - left_ns) <= tolerance]
+                    if near:
+                        dt, k = min(near)
+                        pending.right, pending.right_dt = rights[k][1], dt
+                        del rights[: k + 1]  # older right images have no left any more
+            elif topic == topics.right:
+                message = reader.deserialize(raw, connection.msgtype)
+                right_ns = stamp_ns(message)
+                dt = abs(right_ns - stamp_ns(pending.message)) if pending is not None \
+                    else np.inf
+                if dt <= tolerance and dt < pending.right_dt:
+                    pending.right, pending.right_dt = message, dt
+                else:  # its left image may come next: a few are kept (constant memory)
+                    rights = [*rights[-3:], (right_ns, message)]
+            elif topic in (topics.right_info, topics.camera_info) and topics.stereo:
+                infos[topic] = reader.deserialize(raw, connection.msgtype)
             elif topic == topics.camera_info:
                 if self.intrinsics is None:
                     camera = camera_info_intrinsics(
@@ -809,7 +955,38 @@ class BagFrames:
             elif topic == topics.imu:
                 pose_imu = imu_pose(reader.deserialize(raw, connection.msgtype))
         if pending is not None:
+            yield from self._complete(pending, camera, infos, frame_type)
+
+    def _complete(self, pending: _Pending, camera: Intrinsics | None, infos: dict,
+                  frame_type) -> Iterator:
+        """The frame of a pending message, once its companions had their chance: nothing
+        for a stereo left image without its right one."""
+        if not self.topics.stereo:
             yield self._frame(pending, camera, frame_type)
+            return
+        if pending.right is None:
+            return
+        where = f"{self.path}:{self.topics.frames}#{pending.index}"
+        left_info = infos.get(self.topics.camera_info)
+        right_info = infos.get(self.topics.right_info)
+        if left_info is None or right_info is None:
+            raise InputError(where, "stereo pair arrived before the CameraInfo of both "
+                             f"cameras ({self.topics.camera_info}, {self.topics.right_info})")
+        camera, baseline = stereo_camera_info(left_info, right_info, where)
+        left = stereo_image(pending.message, where)
+        right = stereo_image(pending.right, f"{self.path}:{self.topics.right}")
+        for image, name in ((left, "left"), (right, "right")):
+            if image.shape[:2] != (camera.height, camera.width):
+                raise InputError(where, f"{name} image is {image.shape[1]} x "
+                                 f"{image.shape[0]} but the camera is {camera.width} x "
+                                 f"{camera.height}")
+        cloud = self._stereo_cloud(left, right, camera, baseline)
+        yield self._framed(pending, cloud, frame_type)
+
+    def _stereo_cloud(self, left: np.ndarray, right: np.ndarray, camera: Intrinsics,
+                      baseline: float) -> Cloud:
+        """The organized cloud of a rectified pair (the sensor layer's subclass)."""
+        raise NotImplementedError
 
     def _frame(self, pending: _Pending, camera: Intrinsics | None, frame_type):
         from objcat.geometry.backproject import backproject_units
@@ -837,6 +1014,11 @@ class BagFrames:
             # straight from the message's millimetres into the organized points
             cloud = Cloud(points=backproject_units(camera, depth, scale), colors=colors,
                           intrinsics=camera)
+        return self._framed(pending, cloud, frame_type)
+
+    def _framed(self, pending: _Pending, cloud: Cloud, frame_type):
+        """The Frame of a pending message's cloud, with the pose tf or the IMU gave."""
+        message = pending.message
         pose_source = None
         if pending.pose is not None:
             pose_source, pose = pending.pose
@@ -923,6 +1105,21 @@ class BagWriter:
             self.write(posixpath.join(_namespace(_namespace(topic)), "rgb", "image_raw"),
                        colour_image_message(cloud.colors, self.typestore, stamp, frame_id),
                        IMAGE, stamp)
+
+    def write_stereo(self, namespace: str, left: np.ndarray, right: np.ndarray,
+                     camera: Intrinsics, baseline: float, stamp: int,
+                     frame_id: str = "camera") -> None:
+        """A rectified pair as a stereo driver records it: ``<namespace>/left/image_rect``
+        and ``<namespace>/right/image_rect`` (``mono8``, or ``rgb8`` for colour), each
+        with its ``camera_info``; the right one's P[3] = -fx * baseline, as in ROS."""
+        for side, image, tx in (("left", left, 0.0), ("right", right, -camera.fx * baseline)):
+            topic = posixpath.join(namespace, side)
+            self.write(posixpath.join(topic, "image_rect"),
+                       colour_image_message(image, self.typestore, stamp, frame_id), IMAGE,
+                       stamp)
+            self.write(posixpath.join(topic, "camera_info"),
+                       intrinsics_camera_info(camera, self.typestore, stamp, frame_id, tx),
+                       CAMERA_INFO, stamp)
 
     def write_pose(self, pose: np.ndarray, stamp: int, parent: str = "world",
                    child: str = "camera") -> None:

@@ -74,9 +74,12 @@ def is_stream(path: str | os.PathLike[str]) -> bool:
 def open_frames(path: str | os.PathLike[str], topic: str | None = None, every: int = 1,
                 start: float | None = None, end: float | None = None,
                 intrinsics: Intrinsics | str | os.PathLike[str] | None = None,
-                colour_topic: str | None = None):
+                colour_topic: str | None = None, right_topic: str | None = None,
+                bag_type: type | None = None):
     """The frames of ``path``: a bag, an RGB-D folder, a folder of clouds or one cloud file.
-    The result has ``len()`` (frames it will yield at most) and is iterated once."""
+    The result has ``len()`` (frames it will yield at most) and is iterated once.
+    ``bag_type`` reads bags (default :class:`objcat.io.bags.BagFrames`; the sensor layer's
+    subclass also matches stereo pairs)."""
     from objcat.io.bags import BagFrames, is_bag
     from objcat.io.rgbd import FolderFrames, is_pair_folder, is_tum_folder
 
@@ -86,9 +89,11 @@ def open_frames(path: str | os.PathLike[str], topic: str | None = None, every: i
     if is_bag(path):
         camera = read_intrinsics(intrinsics) if intrinsics is not None and \
             not isinstance(intrinsics, Intrinsics) else intrinsics
-        return BagFrames(path, topic, every, start, end, camera, colour_topic)
-    if topic is not None:
-        raise InputError("--topic", f"{path} is not a ROS bag; --topic needs one")
+        return (bag_type or BagFrames)(path, topic, every, start, end, camera, colour_topic,
+                                       right_topic)
+    for name, value in (("--topic", topic), ("--right-topic", right_topic)):
+        if value is not None:
+            raise InputError(name, f"{path} is not a ROS bag; {name} needs one")
     if is_tum_folder(path) or is_pair_folder(path):
         return FolderFrames(path, every, start, end, intrinsics)
     if start is not None or end is not None:
@@ -106,9 +111,9 @@ def open_frames(path: str | os.PathLike[str], topic: str | None = None, every: i
 
 def add_frame_arguments(parser: argparse.ArgumentParser, intrinsics: bool = True) -> None:
     """The options every command that takes a cloud has for bags and RGB-D folders."""
-    group = parser.add_argument_group("recordings (ROS bags, RGB-D folders)")
-    group.add_argument("--topic", help="bag topic of the frames: PointCloud2 or depth Image "
-                       "(default: the bag's only one)")
+    group = parser.add_argument_group("recordings (ROS bags, RGB-D folders, stereo pairs)")
+    group.add_argument("--topic", help="bag topic of the frames: PointCloud2, depth Image or "
+                       "a stereo pair's left Image (default: the bag's only one)")
     group.add_argument("--every", type=int, default=1, metavar="N",
                        help="use every N-th frame (default 1)")
     group.add_argument("--start", type=float, metavar="S",
@@ -118,6 +123,9 @@ def add_frame_arguments(parser: argparse.ArgumentParser, intrinsics: bool = True
     group.add_argument("--colour-topic", metavar="TOPIC",
                        help="bag topic of the colour image aligned with the depth image "
                             "(default: the only Image topic named rgb/color)")
+    group.add_argument("--right-topic", metavar="TOPIC",
+                       help="bag topic of a stereo pair's right image; --topic is the "
+                            "left one (default: the only Image topics named left/right)")
     if intrinsics:
         group.add_argument("--intrinsics", type=Path,
                            help="camera JSON for depth images without CameraInfo")

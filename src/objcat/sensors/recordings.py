@@ -21,20 +21,22 @@ def is_stream(path: str | os.PathLike[str]) -> bool:
 
 def open_frames(path: str | os.PathLike[str], topic: str | None = None, every: int = 1,
                 start: float | None = None, end: float | None = None, intrinsics=None,
-                colour_topic: str | None = None):
-    """:func:`objcat.io.frames.open_frames`, and folders of stereo pairs."""
-    from objcat.sensors.stereo import StereoFolderFrames, is_stereo_folder
+                colour_topic: str | None = None, right_topic: str | None = None):
+    """:func:`objcat.io.frames.open_frames`, folders of stereo pairs and bags of them."""
+    from objcat.sensors.stereo import StereoBagFrames, StereoFolderFrames, is_stereo_folder
 
     path = Path(path)
     if is_stereo_folder(path):
-        if topic is not None:
-            raise InputError("--topic", f"{path} is not a ROS bag; --topic needs one")
+        for name, value in (("--topic", topic), ("--right-topic", right_topic)):
+            if value is not None:
+                raise InputError(name, f"{path} is not a ROS bag; {name} needs one")
         if start is not None or end is not None:
             raise InputError("--start", f"{path}: stereo pair folders have no timestamps")
         if every < 1:
             raise InputError("--every", f"must be >= 1, got {every}")
         return StereoFolderFrames(path, every)
-    return io_frames.open_frames(path, topic, every, start, end, intrinsics, colour_topic)
+    return io_frames.open_frames(path, topic, every, start, end, intrinsics, colour_topic,
+                                 right_topic, bag_type=StereoBagFrames)
 
 
 def frames_from_args(args: argparse.Namespace, path: Path):
@@ -42,4 +44,5 @@ def frames_from_args(args: argparse.Namespace, path: Path):
     (:func:`objcat.io.frames.add_frame_arguments`)."""
     return open_frames(path, topic=args.topic, every=args.every, start=args.start,
                        end=args.end, intrinsics=getattr(args, "intrinsics", None),
-                       colour_topic=args.colour_topic)
+                       colour_topic=args.colour_topic,
+                       right_topic=getattr(args, "right_topic", None))

@@ -26,6 +26,7 @@ import numpy as np
 from objcat.camera import Intrinsics
 from objcat.cloud import Cloud
 from objcat.errors import InputError
+from objcat.io.bags import BagFrames
 
 
 @dataclass(frozen=True)
@@ -260,3 +261,19 @@ class StereoFolderFrames:
             cloud = stereo_cloud(read_image(left), read_image(right), self.calibration,
                                  self.params)
             yield Frame(cloud=cloud, name=left.stem, index=index, path=left)
+
+
+class StereoBagFrames(BagFrames):
+    """:class:`objcat.io.bags.BagFrames` that also matches a bag's stereo pairs (left and
+    right ``sensor_msgs/Image`` with their CameraInfos, paired by header stamp), one pair
+    at a time as a depth stream's frames; every other bag reads as with BagFrames."""
+
+    matches_stereo = True
+
+    def __init__(self, *args, params: MatcherParams = MatcherParams(), **kwargs):
+        self.params = params
+        super().__init__(*args, **kwargs)
+
+    def _stereo_cloud(self, left: np.ndarray, right: np.ndarray, camera: Intrinsics,
+                      baseline: float) -> Cloud:
+        return stereo_cloud(left, right, StereoCalibration(camera, baseline), self.params)
