@@ -80,6 +80,8 @@ def run_segment(bag: Path, out: Path, end: float | None) -> dict:
 def reading_ms(bag: Path, frames: int = 200) -> float:
     from objcat.io.bags import BagFrames
 
+    for _ in BagFrames(bag, end=0.5):  # one-time imports (rosbags, Numba's cached kernel)
+        pass
     started = time.process_time()
     n = 0
     for _ in BagFrames(bag, end=frames / 10):
