@@ -40,8 +40,7 @@ from objcat import runtime  # noqa: E402
 runtime.configure()  # numba's threads and layer, before a stage imports numba
 
 from objcat.ilp import Problem, induce  # noqa: E402
-from objcat.ilp.prolog import parse_text, read_file  # noqa: E402
-from objcat.ilp.terms import Struct, format_term  # noqa: E402
+from objcat.prolog import Struct, format_term, parse_text, read_file  # noqa: E402  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ALEPH_DIRECTIVES = ("modeh", "modeb", "mode", "determination")

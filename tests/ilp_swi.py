@@ -6,7 +6,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from objcat.ilp.terms import Struct, Var, format_term, indicator
+from objcat.prolog import Struct, Var, format_term, indicator
 
 SWIPL = shutil.which("swipl")
 

@@ -19,11 +19,11 @@ from PIL import Image
 from objcat.camera import Intrinsics
 from objcat.cli import main
 from objcat.errors import InputError
-from objcat.ilp.prolog import read_file
 from objcat.ilp.theory import read_theory
 from objcat.io.clouds import read_cloud
 from objcat.io.files import read_json
 from objcat.io.meshes import read_mesh
+from objcat.prolog import read_file
 
 READERS = {
     "cloud.pcd": read_cloud, "cloud.ply": read_cloud, "cloud.npz": read_cloud,

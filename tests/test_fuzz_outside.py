@@ -19,11 +19,10 @@ from hypothesis import strategies as st
 
 from objcat.cloud import Cloud
 from objcat.errors import InputError
-from objcat.ilp.prolog import parse_text
-from objcat.ilp.terms import NIL, PString, Struct, Var
 from objcat.io.meshes import read_mesh
 from objcat.io.pcd import ENCODINGS, decode_pcd, encode_pcd
 from objcat.io.ply import decode_ply, encode_ply
+from objcat.prolog import NIL, PString, Struct, Var, parse_text
 
 FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])

@@ -22,8 +22,7 @@ from objcat.ilp import (
     synthetic,
 )
 from objcat.ilp.probes import ALL_ROWS, NO_CONDITION, Arena, Probe, Rows, count_hits, probe_spec
-from objcat.ilp.prolog import parse_term, parse_text
-from objcat.ilp.terms import Struct, Var, format_term, list_items
+from objcat.prolog import Struct, Var, format_term, list_items, parse_term, parse_text
 from objcat.relational.aleph import dataset_problem
 
 TRAINS = Path(__file__).parent / "data" / "trains" / "trains"

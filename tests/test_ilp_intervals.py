@@ -8,7 +8,7 @@ from ilp_swi import SWIPL, rules_program, run
 
 from objcat.ilp import induce, synthetic
 from objcat.ilp.engine import IN_BINS_PL, INTERVAL, KnowledgeBase, bin_centre
-from objcat.ilp.terms import Struct, Var, make_list
+from objcat.prolog import Struct, Var, make_list
 
 swi = pytest.mark.skipif(SWIPL is None, reason="swipl not installed")
 

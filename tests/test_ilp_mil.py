@@ -13,9 +13,8 @@ from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, Problem, Settings
 from objcat.ilp.metarules import LIBRARY, library, parse_metarules, read_metarules
 from objcat.ilp.mil import learn
-from objcat.ilp.prolog import parse_term
-from objcat.ilp.terms import Struct, make_list
 from objcat.ilp.theory import parse_theory
+from objcat.prolog import Struct, make_list, parse_term
 
 swi = pytest.mark.skipif(SWIPL is None, reason="swipl not installed")
 

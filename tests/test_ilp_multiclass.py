@@ -11,8 +11,8 @@ from ilp_swi import BUILTINS_PL, SWIPL
 from objcat.ilp import OneVsRestRules, synthetic
 from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.multiclass import PREDICATE, most_precise, order_rules
-from objcat.ilp.terms import Struct, Var, format_term, make_list
 from objcat.ilp.theory import Rule, Theory
+from objcat.prolog import Struct, Var, format_term, make_list
 
 swi = pytest.mark.skipif(SWIPL is None, reason="swipl not installed")
 

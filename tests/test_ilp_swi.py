@@ -8,7 +8,7 @@ from ilp_swi import SWIPL, head_var, program, rules_program, run
 
 from objcat.ilp import KnowledgeBase, induce, parse_mode, saturate, synthetic
 from objcat.ilp.probes import Arena, Rows, child_counts, hit_rows, join_rows, make_probe, probe_spec
-from objcat.ilp.terms import Struct, Var
+from objcat.prolog import Struct, Var
 
 pytestmark = pytest.mark.skipif(SWIPL is None, reason="swipl not installed")
 

@@ -11,8 +11,16 @@ import pytest
 
 from objcat.cli import main
 from objcat.errors import InputError
-from objcat.ilp.prolog import parse_text, read_file
-from objcat.ilp.terms import Struct, format_term, is_ground, list_items, substitute, term_vars
+from objcat.prolog import (
+    Struct,
+    format_term,
+    is_ground,
+    list_items,
+    parse_text,
+    read_file,
+    substitute,
+    term_vars,
+)
 
 SWIPL = shutil.which("swipl")
 HEADER = """:- op(500, fy, #).

@@ -11,6 +11,7 @@ import pytest
 from relational_helpers import box_faces, plane, rectangle, wall
 
 from objcat.errors import InputError
+from objcat.prolog import Struct, list_items, parse_text, read_file
 from objcat.relational.aleph import (
     OPTIONAL_PREDICATES,
     PLANE_MODES,
@@ -21,7 +22,6 @@ from objcat.relational.describe import PREDICATES, describe
 from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import Fact, FactBase, fact_from_term, read_facts
 from objcat.relational.params import DescriptionParams
-from objcat.relational.prolog import Term, parse_terms, read_terms
 
 SWIPL = shutil.which("swipl")
 pytestmark = pytest.mark.skipif(SWIPL is None, reason="swipl not installed")
@@ -86,7 +86,7 @@ def query(paths: dict[str, Path], goal: str, preload: str = "true") -> list:
     """Run ``goal`` after loading the three files; it prints clauses; parse them."""
     done = swipl(f"{load_goal(paths, preload)}, {goal}")
     assert done.returncode == 0 and done.stderr == "", done.stderr
-    return list(parse_terms(done.stdout))
+    return [c.term for c in parse_text(done.stdout)]
 
 
 def print_all(goal: str, template: str | None = None) -> str:
@@ -119,8 +119,8 @@ def test_examples_are_one_vs_rest(files, dataset):
     for cls, paths in files.items():
         pos = query(paths, print_all(f"pos:'{cls}'(S)", f"'{cls}'(S)"))
         neg = query(paths, print_all(f"neg:'{cls}'(S)", f"'{cls}'(S)"))
-        assert [list(t.args[0]) for t in pos] == [data.plane_ids(e) for e in data.examples
-                                                  if e.cls == cls]
+        assert [list(list_items(t.args[0])) for t in pos] == [
+            data.plane_ids(e) for e in data.examples if e.cls == cls]
         assert len(neg) == len(data.examples) - len(pos)
         assert all(t.functor == cls for t in pos + neg)
 
@@ -131,7 +131,7 @@ def test_plane_set_predicates_agree_with_python(files, dataset):
         "(pos:staircase(S), n_of_parts(S, N), findall(X, subset(X, S), L), length(L, K), "
         "(intersect(S, [pl02_4, pl09_9]) -> I = yes ; I = no), "
         "(intersect(S, S) -> J = yes ; J = no))", "answer(S, N, K, I, J)"))
-    got = [(list(t.args[0]), t.args[1], t.args[2], t.args[3], t.args[4]) for t in answers]
+    got = [(list(list_items(t.args[0])), *t.args[1:5]) for t in answers]
     examples = [data.plane_ids(e) for e in data.examples if e.cls == "staircase"]
     # Only the whole staircase holds its second tread pl02_4.
     assert got == [(ids, len(ids), 2 ** len(ids), "yes" if "pl02_4" in ids else "no", "no")
@@ -151,7 +151,7 @@ def test_a_paper_style_rule_covers_the_same_examples(files, dataset, tmp_path):
     rule.write_text(RULE)
     answers = query(files["box"], f"consult('{rule}'), " + print_all(
         "(member(M, [pos, neg]), M:box(S), once(covered(S)))", "S"))
-    covered = {tuple(t) for t in answers}
+    covered = {list_items(t) for t in answers}
     perpendicular = {f.args[:2] for f in facts.get("angle", None, None, "90+-15")}
 
     def python_covers(ids):
@@ -170,23 +170,23 @@ def test_modes_determinations_and_settings_are_recorded(files):
     modes = [t for t in answers if t.functor == "recorded_mode"]
     dets = [t for t in answers if t.functor == "recorded_determination"]
     assert modes[0].args[:2] == ("h", 1)
-    assert modes[0].args[2] == Term("box", (Term("+", ("planeset",)),))
+    assert modes[0].args[2] == Struct("box", (Struct("+", ("planeset",)),))
     body = {t.args[2].functor for t in modes[1:]}
     # optional predicates (size) get a mode only when the description made their facts
-    assert body >= {m.split("(")[0] for _, m in PLANE_MODES
-                    if m.split("(")[0] not in OPTIONAL_PREDICATES} | {"subset", "intersect"}
+    assert body >= {m.name for m in PLANE_MODES
+                    if m.name not in OPTIONAL_PREDICATES} | {"subset", "intersect"}
     assert not body & set(OPTIONAL_PREDICATES)
     angle = next(t for t in modes if t.args[2].functor == "angle")
-    assert angle.args[1] == "*" and angle.args[2].args[2] == Term("#", ("anglebin",))
+    assert angle.args[1] == "*" and angle.args[2].args[2] == Struct("#", ("anglebin",))
     assert len(dets) == len(modes) - 1
-    assert all(t.args[0] == Term("/", ("box", 1)) for t in dets)
+    assert all(t.args[0] == Struct("/", ("box", 1)) for t in dets)
 
 
 def test_only_planes_of_examples_go_to_the_background(dataset, tmp_path):
     data, facts = dataset
     extra = describe([wall(5, 1)])  # a plane no example names
     written = write_aleph(data, FactBase(list(facts) + list(extra)), tmp_path, ["wall"])
-    terms = read_terms(written[0].background)
+    terms = [c.term for c in read_file(written[0].background)]
     assert not any("pl05_1" in str(t) for t in terms)
 
 

@@ -14,6 +14,7 @@ from objcat.cli import main
 from objcat.errors import InputError
 from objcat.io.atomic import atomic_write_text
 from objcat.io.pcd import write_pcd
+from objcat.prolog import parse_text
 from objcat.relational.aleph import facts_for_planes, write_aleph
 from objcat.relational.dataset import (
     BuildOptions,
@@ -28,7 +29,6 @@ from objcat.relational.dataset import (
 from objcat.relational.describe import PREDICATES, describe
 from objcat.relational.examples import Example, load_examples
 from objcat.relational.facts import FactBase, fact_from_term
-from objcat.relational.prolog import parse_terms
 from objcat.relational.truth import GroundTruth, scene_truth, step_labels
 from objcat.scenes.record import read_record
 
@@ -160,7 +160,7 @@ def test_real_dataset_aleph_files_load_in_swi_prolog(mosd_dataset, tmp_path):
         done = subprocess.run([SWIPL, "-q", "-f", "none", "-g", f"{stub}{load}, {show}",
                                "-t", "halt"], capture_output=True, text=True, timeout=120)
         assert done.returncode == 0 and done.stderr == "", done.stderr
-        assert FactBase(fact_from_term(t) for t in parse_terms(done.stdout)) == background
+        assert FactBase(fact_from_term(c.term) for c in parse_text(done.stdout)) == background
 
 
 def test_describe_command_prints_the_facts(mosd_learn, capsys):
@@ -170,7 +170,8 @@ def test_describe_command_prints_the_facts(mosd_learn, capsys):
     path = mosd_learn / "learn0.pcd"
     expected = describe(segment_planes(read_cloud(path), KINECT_PARAMS, scene=3).planes)
     assert main(["describe", str(path), "--prolog", "--scene", "3"]) == 0
-    printed = FactBase(fact_from_term(t) for t in parse_terms(capsys.readouterr().out))
+    printed = FactBase(fact_from_term(c.term)
+                       for c in parse_text(capsys.readouterr().out))
     assert printed == expected and len(printed) > 20
     assert main(["describe", str(path), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
@@ -185,8 +186,8 @@ def test_describe_takes_description_parameters(mosd_learn, tmp_path, capsys):
     params.write_text(json.dumps({"angle_centres": [0, 90, 180], "angle_tolerance": 45}))
     path = str(mosd_learn / "learn0.pcd")
     assert main(["describe", path, "--prolog", "--params", str(params)]) == 0
-    angles = {f.args[2] for f in map(fact_from_term, parse_terms(capsys.readouterr().out))
-              if f.pred == "angle"}
+    facts = [fact_from_term(c.term) for c in parse_text(capsys.readouterr().out)]
+    angles = {f.args[2] for f in facts if f.pred == "angle"}
     assert angles and angles <= {"0+-45", "90+-45", "180+-45"}
     params.write_text(json.dumps({"angle_tolerance": -1}))
     assert main(["describe", path, "--params", str(params)]) == 2

@@ -1,4 +1,5 @@
-"""Prolog text: quoting, the reader, and agreement with SWI-Prolog's own reader."""
+"""Fact bases as Prolog text (objcat.prolog): quoting, reading back, and agreement with
+SWI-Prolog's own reader."""
 
 from __future__ import annotations
 
@@ -11,14 +12,18 @@ from hypothesis import strategies as st
 from relational_helpers import box_faces
 
 from objcat.errors import InputError
+from objcat.prolog import CONS, Struct, Var, format_atom, format_term, make_list, parse_text
 from objcat.relational.describe import describe
 from objcat.relational.facts import Fact, FactBase, fact_from_term, read_facts
-from objcat.relational.prolog import Term, Var, format_atom, format_term, parse_terms
 
 SWIPL = shutil.which("swipl")
 needs_swipl = pytest.mark.skipif(SWIPL is None, reason="swipl not installed")
 TRICKY = ["pl00_1", "4.5+-0.25", "-1.5+-0.25", "90+-15", "Box", "it's", "back\\slash",
-          "two words", "", "[]", "a\nb", "ünïcode", "x-y", "_under", "9lives", "north"]
+          "two words", "", "a\nb", "ünïcode", "x-y", "_under", "9lives", "north"]
+
+
+def read_all(text: str) -> list:
+    return [c.term for c in parse_text(text)]
 
 
 def swipl(goal: str, *files: str) -> subprocess.CompletedProcess:
@@ -32,22 +37,31 @@ def test_atoms_are_quoted_only_when_needed():
     assert format_atom("4.5+-0.25") == "'4.5+-0.25'"
     assert format_atom("it's") == "'it\\'s'"
     assert format_atom("Box") == "'Box'"
-    assert format_atom("[]") == "'[]'" and format_term(()) == "[]"
-    assert format_term(Term("box", (("pl00_1", "pl00_2"),))) == "box([pl00_1,pl00_2])"
+    assert format_term(make_list(())) == "[]"  # one term model: the atom '[]' is the list
+    assert format_term(Struct("box", (make_list(("pl00_1", "pl00_2")),))) == \
+        "box([pl00_1,pl00_2])"
+
+
+def test_the_atom_nil_is_the_empty_list():
+    """One term model for relational and ilp: as in traditional Prolog (not SWI-Prolog
+    7, where '[]' and [] differ), the atom '[]' is the empty list; a plane set is never
+    named '[]'."""
+    (term,) = read_all(Fact("f", ("[]", ())).to_prolog())
+    assert fact_from_term(term) == Fact("f", ((), ()))
 
 
 @pytest.mark.parametrize("atom", TRICKY)
 def test_reader_reads_back_what_is_written(atom):
     fact = Fact("f", (atom, 3, ("a", atom)))
-    (term,) = parse_terms(fact.to_prolog())
+    (term,) = read_all(fact.to_prolog())
     assert fact_from_term(term) == fact
 
 
 @settings(max_examples=200, deadline=None)
 @given(st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=12))
 def test_any_atom_round_trips(atom):
-    (term,) = parse_terms(format_clause_text(atom))
-    assert term == Term("p", (atom,))
+    (term,) = read_all(format_clause_text(atom))
+    assert term == Struct("p", (atom,))
 
 
 def format_clause_text(atom: str) -> str:
@@ -61,29 +75,31 @@ def test_reader_handles_directives_rules_and_operators():
     /* block */ subset([X|S], [X|T]) :- subset(S, T).
     n(A) :- \\+ member(a, A), X is 1 - -2, length(A, X).
     """
-    terms = list(parse_terms(text))
-    assert terms[0] == Term(":-", (Term("modeb", ("*", Term("angle", (
-        Term("+", ("plane",)), Term("+", ("plane",)), Term("#", ("anglebin",))))),),))
-    assert terms[1].args[0].args == (Term("/", ("box", 1)), Term("/", ("member", 2)))
+    terms = read_all(text)
+    assert terms[0] == Struct(":-", (Struct("modeb", ("*", Struct("angle", (
+        Struct("+", ("plane",)), Struct("+", ("plane",)), Struct("#", ("anglebin",))))),),))
+    assert terms[1].args[0].args == (Struct("/", ("box", 1)), Struct("/", ("member", 2)))
     head, body = terms[2].args
-    assert head == Term("subset", (Term(".", (Var("X"), Var("S"))),
-                                   Term(".", (Var("X"), Var("T")))))
-    assert body == Term("subset", (Var("S"), Var("T")))
+    assert head == Struct("subset", (Struct(CONS, (Var("X"), Var("S"))),
+                                   Struct(CONS, (Var("X"), Var("T")))))
+    assert body == Struct("subset", (Var("S"), Var("T")))
     conj = terms[3].args[1]
-    assert conj.functor == "," and conj.args[0] == Term("\\+", (Term("member", (
+    assert conj.functor == "," and conj.args[0] == Struct("\\+", (Struct("member", (
         "a", Var("A"))),))
-    assert conj.args[1].args[0] == Term("is", (Var("X"), Term("-", (1, -2))))
+    assert conj.args[1].args[0] == Struct("is", (Var("X"), Struct("-", (1, -2))))
 
 
-@pytest.mark.parametrize("bad, problem", [
-    ("p(a", "end of file"), ("p(a)) .", "expected end of clause"),
-    ("p('unterminated).", "cannot read"), ("p(a) q(b).", "expected end of clause")])
-def test_syntax_errors_name_file_and_line(tmp_path, bad, problem):
+@pytest.mark.parametrize("bad, problem, where", [
+    ("p(a", "end of file", "3:1"), ("p(a)) .", "operator expected", "2:5"),
+    ("p('unterminated).", "unterminated quoted", "2:3"),
+    ("p(a) q(b).", "operator expected", "2:6")])
+def test_syntax_errors_name_file_and_line(tmp_path, bad, problem, where):
+    """file:line:col of the spot (the end of the file where a clause is cut short)."""
     path = tmp_path / "bad.pl"
     path.write_text("ok(1).\n" + bad + "\n")
     with pytest.raises(InputError, match=problem) as err:
         read_facts(path)
-    assert str(path) in str(err.value) and "line 2" in str(err.value)
+    assert err.value.source == f"{path}:{where}"
 
 
 def test_fact_base_round_trips_through_text_and_json(tmp_path):
@@ -103,4 +119,4 @@ def test_swi_prolog_reads_our_atoms_as_we_do(tmp_path):
     path.write_text(facts.to_prolog())
     done = swipl("forall(atom(A, I, L), (writeq(atom(A, I, L)), write('.'), nl))", str(path))
     assert done.stderr == ""
-    assert FactBase(fact_from_term(t) for t in parse_terms(done.stdout)) == facts
+    assert FactBase(fact_from_term(t) for t in read_all(done.stdout)) == facts

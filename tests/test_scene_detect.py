@@ -146,7 +146,7 @@ def test_scores_are_the_laplace_precision_of_the_best_covering_rule(frame, tmp_p
 
 
 def _atom(cls, ids):
-    from objcat.ilp.terms import Struct, make_list
+    from objcat.prolog import Struct, make_list
 
     return Struct(cls, (make_list(ids),))
 
@@ -155,8 +155,8 @@ def _atom(cls, ids):
 def test_coverage_agrees_with_swi_prolog(frame, tmp_path):
     from ilp_swi import rules_program, run
 
-    from objcat.ilp.terms import Struct
     from objcat.ilp.theory import read_theory
+    from objcat.prolog import Struct
 
     _, _, _, pose, planes, _ = frame
     (tmp_path / "b.pl").write_text(BOX)

@@ -15,10 +15,10 @@ from typing import TYPE_CHECKING
 
 from objcat.errors import InputError
 from objcat.ilp import KnowledgeBase, Theory
-from objcat.ilp.problem import concept_modes, part_rule
+from objcat.ilp.problem import Mode, concept_modes, part_rule
 from objcat.ilp.settings import DEFAULT_PRESET, PRESETS, SEARCH_PARAMS
-from objcat.ilp.terms import Struct, make_list
-from objcat.relational.aleph import PLANE_MODES, absent_optional, mode_signature, settings_lines
+from objcat.prolog import Struct, make_list
+from objcat.relational.aleph import PLANE_MODES, absent_optional, head_mode, settings_lines
 from objcat.relational.facts import FactBase
 
 if TYPE_CHECKING:
@@ -55,14 +55,13 @@ def knowledge_base(facts: FactBase, drop: Sequence[str] = ()) -> KnowledgeBase:
 
 
 def modes(cls: str, drop: Sequence[str] = (), concepts: Sequence[str] = (),
-          planes: bool = True) -> list[str]:
+          planes: bool = True) -> list[Mode]:
     """Mode declarations of ``cls``: the exported ``.b`` file's, less ``drop``; with
     ``concepts`` the paper's concept reuse: per learned concept C, ``C(+planeset)`` and
     the generator ``C_in(-planeset, +planeset)`` (``part_rule``), and ``intersect/2``;
     ``planes=False`` leaves only the concept language (``staircase`` from ``step``)."""
-    body = [(r, m) for r, m in PLANE_MODES if planes and mode_signature(m)[0] not in set(drop)]
-    return [f"modeh(1, {cls}(+planeset))"] + [f"modeb({r}, {m})" for r, m in body] + \
-        concept_modes(concepts, "planeset")
+    body = [m for m in PLANE_MODES if planes and m.name not in set(drop)]
+    return [head_mode(cls), *body, *concept_modes(concepts, "planeset")]
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,8 @@ from objcat.experiments.report import Report, plot_metric
 from objcat.ilp import KnowledgeBase, Problem, Settings, Theory, induce
 from objcat.ilp.metarules import LISTS, library
 from objcat.ilp.mil import learn
-from objcat.ilp.terms import Struct, format_term, make_list
+from objcat.ilp.problem import Mode
+from objcat.prolog import Struct, format_term, make_list
 
 NOISE = 0.15
 """Negatives a program may cover, as a share of the training negatives (tuned, seed 7)."""
@@ -39,8 +40,9 @@ UNCOVERED = 0.1
 """Training positives MIL may leave unproved (share; tuned on seed 7)."""
 DEPTH = 30
 """Proof depth: a stride-one recursion over a list of n planes nests n - 2 calls."""
-MODES = ["modeh(1, staircase(+planeset))", "modeb(*, member(-plane, +planeset))",
-         "modeb(*, angle(+plane, +plane, #anglebin))"]
+MODES = [Mode.of(1, "staircase", "+planeset", head=True),
+         Mode.of("*", "member", "-plane", "+planeset"),
+         Mode.of("*", "angle", "+plane", "+plane", "#anglebin")]
 TRAIN_STEPS = (2, 4)
 
 

@@ -112,7 +112,7 @@ def chosen_settings(args: argparse.Namespace) -> dict[str, object]:
 
 def _add_background(kb: KnowledgeBase, path: str) -> None:
     from objcat.ilp.problem import add_clause_term
-    from objcat.ilp.prolog import read_file
+    from objcat.prolog import read_file
 
     for clause in read_file(path):
         add_clause_term(kb, clause.term, f"{path}:{clause.line}:{clause.col}")
@@ -304,7 +304,7 @@ def run_classify(args: argparse.Namespace) -> int:
 
 def _report(theories: list[Theory], kb: KnowledgeBase, examples: list, labels: list,
             args: argparse.Namespace) -> int:
-    from objcat.ilp.terms import Struct, format_term, indicator
+    from objcat.prolog import Struct, format_term, indicator
 
     if not examples:
         raise InputError(args.data[0], "no examples to classify")

@@ -23,7 +23,7 @@ from itertools import combinations
 import numpy as np
 
 from objcat.errors import InputError
-from objcat.ilp.terms import NIL, PString, Struct, Var, indicator, is_ground, list_items, make_list
+from objcat.prolog import NIL, PString, Struct, Var, indicator, is_ground, list_items, make_list
 
 BUILTINS = {("member", 2), ("n_of_parts", 2), ("subset", 2), ("intersect", 2)}
 INTERVAL = ("in_bins", 3)

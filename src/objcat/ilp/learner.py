@@ -39,8 +39,8 @@ from objcat.ilp.problem import Mode, Problem
 from objcat.ilp.scoring import EVALFNS, _decide, acceptable, score
 from objcat.ilp.settings import Settings
 from objcat.ilp.tables import TableCache
-from objcat.ilp.terms import Struct, Var, indicator
 from objcat.ilp.theory import Rule, Theory
+from objcat.prolog import Struct, Var, indicator
 from objcat.runtime import gc_paused
 
 

@@ -22,8 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from objcat.errors import InputError
-from objcat.ilp.prolog import parse_text
-from objcat.ilp.terms import Struct, Var, format_term, list_items, term_vars
+from objcat.prolog import Struct, Var, format_term, list_items, parse_text, term_vars
 
 
 @dataclass(frozen=True)

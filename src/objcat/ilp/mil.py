@@ -37,8 +37,8 @@ from objcat.ilp.engine import KnowledgeBase
 from objcat.ilp.metarules import Metarule
 from objcat.ilp.problem import Problem
 from objcat.ilp.sld import BUILTIN_KEYS, Bindings, Prover, _fresh, builtin, proves_with, rename
-from objcat.ilp.terms import Struct, Var, indicator, list_items
 from objcat.ilp.theory import Rule, Theory
+from objcat.prolog import Struct, Var, indicator, list_items
 
 
 class Exhausted(Exception):

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from objcat.ilp.engine import KnowledgeBase
-from objcat.ilp.terms import Struct, Var, format_clause, indicator
 from objcat.ilp.theory import Rule, Theory
 from objcat.io.atomic import atomic_write_text
+from objcat.prolog import Struct, Var, format_clause, indicator
 
 PREDICATE = "class_of"
 """Head predicate of a written decision list: ``class_of(Example, Class)``."""

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from objcat.ilp.engine import BUILTINS, TESTS, KnowledgeBase, Table, _is_neg, _unique_rows
-from objcat.ilp.terms import Struct, Var
+from objcat.prolog import Struct, Var
 
 KEY_BITS = 21          # symbol ids below 2**21 pack three to an int64 key
 MAX_KEY_VARS = 3

@@ -16,10 +16,10 @@ from pathlib import Path
 
 from objcat.errors import InputError
 from objcat.ilp.engine import BUILTINS, KnowledgeBase
-from objcat.ilp.prolog import ReadClause, parse_term, read_file
 from objcat.ilp.settings import IGNORED_SETTINGS, Settings, coerce_setting
-from objcat.ilp.terms import (
+from objcat.prolog import (
     PString,
+    ReadClause,
     Struct,
     Var,
     conjuncts,
@@ -27,6 +27,8 @@ from objcat.ilp.terms import (
     indicator,
     is_ground,
     make_list,
+    parse_term,
+    read_file,
 )
 
 
@@ -53,6 +55,23 @@ class Mode:
         args = ",".join(a.kind + a.type for a in self.args)
         recall = "*" if self.recall is None else self.recall
         return f"{'modeh' if self.head else 'modeb'}({recall},{self.name}({args}))"
+
+    @classmethod
+    def of(cls, recall: int | str, name: str, *args: str, head: bool = False) -> Mode:
+        """A mode from its parts, without Prolog text: ``Mode.of("*", "angle", "+plane",
+        "+plane", "#anglebin")`` is ``modeb(*, angle(+plane, +plane, #anglebin))``."""
+        for arg in args:
+            if len(arg) < 2 or arg[0] not in "+-#":
+                raise ValueError(f"mode argument {arg!r} must be +type, -type or #type")
+        return cls(head, None if recall == "*" else int(recall), name,
+                   tuple(ModeArg(a[0], a[1:]) for a in args))
+
+    def term(self) -> object:
+        """The declaration as a term: ``modeb(*, angle(+plane, +plane, #anglebin))``."""
+        args = tuple(Struct(a.kind, (a.type,)) for a in self.args)
+        atom = Struct(self.name, args) if args else self.name
+        recall = "*" if self.recall is None else self.recall
+        return Struct("modeh" if self.head else "modeb", (recall, atom))
 
     @classmethod
     def parse(cls, head: bool, recall, atom, source: str = "modes") -> Mode:
@@ -129,7 +148,7 @@ class Problem:
                              f"{self.target[0]}/{self.target[1]}")
         kind = head.args[0].type
         self.background.add_rule(*part_rule(concept))
-        new = [parse_mode(m, self.source) for m in concept_modes([concept], kind)]
+        new = concept_modes([concept], kind)
         new = [m for m in new if m.key not in {old.key for old in self.modes}]
         self.modes = [*self.modes, *new]
         if self.determinations:
@@ -342,13 +361,13 @@ def _check_goal(goal, where: str) -> None:
                          "this engine (it would not mean what it means in SWI-Prolog)")
 
 
-def concept_modes(concepts: Sequence[str], kind: str) -> list[str]:
+def concept_modes(concepts: Sequence[str], kind: str) -> list[Mode]:
     """The modeb declarations of concept reuse (``Problem.reuse_concept``) for learned
     ``concepts`` of examples of type ``kind``: per concept C ``C(+kind)`` and its
     generator ``C_in(-kind, +kind)`` (``part_rule``), then ``intersect/2``."""
-    modes = [m for c in concepts for m in (f"modeb(1, {c}(+{kind}))",
-                                           f"modeb(*, {c}_in(-{kind}, +{kind}))")]
-    return modes + [f"modeb(1, intersect(+{kind}, +{kind}))"] if concepts else modes
+    modes = [m for c in concepts for m in (Mode.of(1, c, f"+{kind}"),
+                                           Mode.of("*", f"{c}_in", f"-{kind}", f"+{kind}"))]
+    return modes + [Mode.of(1, "intersect", f"+{kind}", f"+{kind}")] if concepts else modes
 
 
 def part_rule(concept: str) -> tuple[Struct, tuple[Struct, ...]]:

@@ -8,7 +8,7 @@ ALEPH's ``depth`` bound: a proof may nest at most ``depth`` clause resolutions (
 built-ins cost nothing), so a left-recursive or cyclic definition fails instead of
 looping. Within the bound the answers are SWI-Prolog's (``tests/test_ilp_recursion.py``).
 
-Terms are those of :mod:`objcat.ilp.terms`; bindings live in one dict with a trail, undone
+Terms are those of :mod:`objcat.prolog.terms`; bindings live in one dict with a trail, undone
 on backtracking, so a proof allocates only the renamed clauses it uses.
 """
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Iterator, Sequence
 
-from objcat.ilp.terms import CONS, Struct, Var, indicator, list_items, make_list
+from objcat.prolog import CONS, Struct, Var, indicator, list_items, make_list
 
 _fresh = itertools.count()
 

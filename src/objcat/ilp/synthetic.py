@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from objcat.ilp.problem import Problem, parse_mode
-from objcat.ilp.terms import Struct, make_list
+from objcat.ilp.problem import Mode, Problem
+from objcat.prolog import Struct, make_list
 
 CLASSES = ("wall", "step", "staircase", "box", "ramp")
 UP = np.array([0.0, -1.0, 0.0])   # optical frame: y points down
@@ -113,18 +113,20 @@ def generate(n_examples: int = 900, seed: int = 0, clutter: int = 3,
     return PlaneSetData(facts, examples)
 
 
-MODES = ("modeb(1, n_of_parts(+planeset, #int))",
-         "modeb(*, member(-plane, +planeset))",
-         "modeb(1, incl(+plane, #angle))",
-         "modeb(*, angle(+plane, +plane, #angle))",
-         "modeb(*, dr_xy(+plane, +plane, #dir))",
-         "modeb(*, dr_xz(+plane, +plane, #dir))")
+MODES = tuple(Mode.of(recall, name, *args) for recall, name, *args in (
+    (1, "n_of_parts", "+planeset", "#int"),
+    ("*", "member", "-plane", "+planeset"),
+    (1, "incl", "+plane", "#angle"),
+    ("*", "angle", "+plane", "+plane", "#angle"),
+    ("*", "dr_xy", "+plane", "+plane", "#dir"),
+    ("*", "dr_xz", "+plane", "+plane", "#dir"),
+))
 
 
 def problem(data: PlaneSetData, cls: str, **settings) -> Problem:
     """One-vs-rest problem for ``cls``: its examples positive, all others negative."""
     from objcat.ilp.settings import Settings
-    modes = [parse_mode(f"modeh(1, {cls}(+planeset))")] + [parse_mode(m) for m in MODES]
+    modes = [Mode.of(1, cls, "+planeset", head=True), *MODES]
     pos = [Struct(cls, (s,)) for c, s in data.examples if c == cls]
     neg = [Struct(cls, (s,)) for c, s in data.examples if c != cls]
     return Problem(data.facts, pos, neg, modes, Settings().with_("synthetic", **settings))
@@ -134,14 +136,15 @@ def write_files(data: PlaneSetData, cls: str, stem, **settings) -> None:
     """ALEPH's three files for ``cls`` (to run ALEPH itself, or ``objcat learn``, on them)."""
     from pathlib import Path
 
-    from objcat.ilp.terms import format_term
     from objcat.io.atomic import atomic_write_text
+    from objcat.prolog import format_directive, format_term
     stem = Path(stem)
-    lines = [":- op(500, fy, #).", f":- modeh(1, {cls}(+planeset))."]
-    lines += [f":- {m}." for m in MODES]
-    lines += [f":- determination({cls}/1, {m.name}/{len(m.args)})."
-              for m in map(parse_mode, MODES)]
-    lines += [f":- set({k}, {v})." for k, v in settings.items()]
+    head = Mode.of(1, cls, "+planeset", head=True)
+    goals = [Struct("op", (500, "fy", "#")), head.term(), *(m.term() for m in MODES)]
+    goals += [Struct("determination", (Struct("/", head.key), Struct("/", m.key)))
+              for m in MODES]
+    goals += [Struct("set", (k, v)) for k, v in settings.items()]
+    lines = [format_directive(g) for g in goals]
     lines += ["n_of_parts(S, N) :- length(S, N)."]
     lines += [format_term(f) + "." for f in sorted(data.facts, key=lambda f: f.functor)]
     atomic_write_text(stem.with_suffix(".b"), "\n".join(lines) + "\n")

@@ -34,7 +34,7 @@ from objcat.ilp.probes import (
     take,
 )
 from objcat.ilp.scoring import _judge
-from objcat.ilp.terms import Struct, Var
+from objcat.prolog import Struct, Var
 
 
 class TableCache:

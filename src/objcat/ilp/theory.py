@@ -17,20 +17,20 @@ import numpy as np
 
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
-from objcat.ilp.prolog import parse_text
-from objcat.ilp.terms import (
+from objcat.io.atomic import atomic_write_text
+from objcat.io.files import read_text
+from objcat.prolog import (
     Struct,
     Var,
     conjuncts,
     format_clause,
     format_term,
     indicator,
+    parse_text,
     substitute,
     term_vars,
     var_name,
 )
-from objcat.io.atomic import atomic_write_text
-from objcat.io.files import read_text
 
 _RULE_COMMENT = re.compile(r"%\s*\[Rule (\d+)\]\s*\[Pos cover = (\d+) Neg cover = (\d+)\]")
 

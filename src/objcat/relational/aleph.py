@@ -21,35 +21,44 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from objcat.errors import InputError
 from objcat.ilp.engine import KnowledgeBase
-from objcat.ilp.problem import Problem, python_term, read_background
-from objcat.ilp.prolog import parse_text
+from objcat.ilp.problem import Mode, Problem, python_term, read_background
 from objcat.ilp.settings import DEFAULT_PRESET, PRESETS, Settings
-from objcat.ilp.terms import Struct, make_list
 from objcat.io.atomic import atomic_write_text
+from objcat.prolog import (
+    ReadClause,
+    Struct,
+    conjunction,
+    format_directive,
+    format_term,
+    make_list,
+    parse_text,
+)
 from objcat.relational.dataset import load_dataset
 from objcat.relational.examples import Example, ExampleSet
 from objcat.relational.facts import Fact, FactBase
-from objcat.relational.prolog import format_atom, format_term, parse_terms
 
-PLANE_MODES = (
-    ("*", "member(-plane, +planeset)"),
-    ("1", "n_of_parts(+planeset, #int)"),
-    ("1", "distributed_along(+plane, #axis)"),
-    ("1", "ratio_xy(+plane, #ratiobin)"),
-    ("1", "ratio_yz(+plane, #ratiobin)"),
-    ("1", "ratio_xz(+plane, #ratiobin)"),
-    ("1", "ch_ratio(+plane, #ratiobin)"),
-    ("1", "normal_spherical_theta(+plane, #thetabin)"),
-    ("1", "normal_spherical_phi(+plane, #phibin)"),
-    ("1", "size(+plane, #sizebin)"),
-    ("*", "angle(+plane, +plane, #anglebin)"),
-    ("*", "dr_xy(+plane, +plane, #drelation)"),
-    ("*", "dr_xz(+plane, +plane, #drelation)"),
-)
+PLANE_MODES = tuple(Mode.of(recall, name, *args) for recall, name, *args in (
+    ("*", "member", "-plane", "+planeset"),
+    (1, "n_of_parts", "+planeset", "#int"),
+    (1, "distributed_along", "+plane", "#axis"),
+    (1, "ratio_xy", "+plane", "#ratiobin"),
+    (1, "ratio_yz", "+plane", "#ratiobin"),
+    (1, "ratio_xz", "+plane", "#ratiobin"),
+    (1, "ch_ratio", "+plane", "#ratiobin"),
+    (1, "normal_spherical_theta", "+plane", "#thetabin"),
+    (1, "normal_spherical_phi", "+plane", "#phibin"),
+    (1, "size", "+plane", "#sizebin"),
+    ("*", "angle", "+plane", "+plane", "#anglebin"),
+    ("*", "dr_xy", "+plane", "+plane", "#drelation"),
+    ("*", "dr_xz", "+plane", "+plane", "#drelation"),
+))
+"""The body modes of the plane language, as :class:`~objcat.ilp.problem.Mode` values
+(written to ``.b`` files as ``:- modeb(...)`` terms, never parsed back)."""
 OPTIONAL_PREDICATES = ("size",)
 """Predicates beyond the paper's language, written only when the description made them
 (``DescriptionParams.size_centres``); their modes are left out otherwise."""
@@ -61,8 +70,8 @@ def absent_optional(facts: FactBase) -> tuple[str, ...]:
     return tuple(p for p in OPTIONAL_PREDICATES if p not in present)
 
 
-INTERSECT_MODE = ("1", "intersect(+planeset, +planeset)")
-SUBSET_MODES = (("*", "subset(-planeset, +planeset)"), INTERSECT_MODE)
+INTERSECT_MODE = Mode.of(1, "intersect", "+planeset", "+planeset")
+SUBSET_MODES = (Mode.of("*", "subset", "-planeset", "+planeset"), INTERSECT_MODE)
 WRITTEN_SETTINGS = ("i", "clauselength", "minpos", "noise", "nodes")
 """The settings every .b file states with ``set/2`` (the others stay ALEPH's defaults);
 their values come from a :data:`objcat.ilp.settings.PRESETS` entry, by default
@@ -107,15 +116,47 @@ class AlephFiles:
     n_facts: int
 
 
-def mode_signature(mode: str) -> tuple[str, int]:
-    """(name, arity) of a mode declaration's atom, e.g. ("angle", 3)."""
-    term = next(parse_terms(mode + ".", "mode"))
-    return term.functor, len(term.args)
+def head_mode(cls: str) -> Mode:
+    """``modeh(1, cls(+planeset))``: the target of a one-vs-rest problem."""
+    return Mode.of(1, cls, "+planeset", head=True)
 
 
 def example_term(cls: str, plane_ids: Sequence[str]) -> str:
     """``box([pl00_1,pl00_2])`` — an example as ALEPH reads it."""
-    return f"{format_atom(cls)}({format_term(list(plane_ids))})"
+    return format_term(Struct(cls, (make_list(plane_ids),)))
+
+
+@dataclass(frozen=True)
+class Directive:
+    """``:- goal.`` of a ``.b`` file, kept as a term (written, never parsed back)."""
+
+    goal: object
+
+
+def background_parts(cls: str, facts: FactBase, *, subsets: bool = False,
+                     settings: Settings | None = None) -> list[str | Directive]:
+    """The ``.b`` file of ``cls`` before its facts, in order: text (comments, blank lines,
+    the plane-set definitions) and directives as terms. :func:`background_text` writes
+    it; :func:`dataset_problem` hands the same directives to the learner as terms."""
+    absent = absent_optional(facts)
+    modes = tuple(m for m in PLANE_MODES if m.name not in absent) + \
+        (SUBSET_MODES if subsets else ())
+    target = Struct("/", (cls, 1))
+    settings = PRESETS[DEFAULT_PRESET] if settings is None else settings
+    parts: list[str | Directive] = [
+        f"% ALEPH background for class {cls} (objcat relational description).",
+        Directive(Struct("op", (500, "fy", "#"))), "", Directive(head_mode(cls).term()), ""]
+    parts += [Directive(m.term()) for m in modes] + [""]
+    parts += [Directive(Struct("determination", (target, Struct("/", m.key))))
+              for m in modes] + [""]
+    parts += [Directive(Struct("set", (name, value)))
+              for name, value in settings_lines(settings)]
+    parts += ["", DEFINITIONS]
+    present = set(facts.signatures())
+    missing = [Struct("/", m.key) for m in PLANE_MODES[2:] if m.key not in present]
+    if missing:  # a mode on a predicate without facts must fail, not raise
+        parts += [Directive(Struct("dynamic", (conjunction(missing),))), ""]
+    return parts
 
 
 def background_text(cls: str, facts: FactBase, *, subsets: bool = False,
@@ -125,26 +166,31 @@ def background_text(cls: str, facts: FactBase, *, subsets: bool = False,
     ``subsets`` adds the modes for subset/2 and intersect/2 (the paper's concept reuse,
     where a learned class such as ``step`` is then added as background by the learner).
     """
-    head = format_atom(cls)
-    absent = absent_optional(facts)
-    plane_modes = tuple(m for m in PLANE_MODES if mode_signature(m[1])[0] not in absent)
-    modes = plane_modes + (SUBSET_MODES if subsets else ())
-    lines = [f"% ALEPH background for class {cls} (objcat relational description).",
-             ":- op(500, fy, #).", "", f":- modeh(1, {head}(+planeset)).", ""]
-    lines += [f":- modeb({recall}, {mode})." for recall, mode in modes]
-    signatures = [mode_signature(m) for _, m in modes]
-    lines += [""] + [f":- determination({head}/1, {p}/{a})." for p, a in signatures]
-    settings = PRESETS[DEFAULT_PRESET] if settings is None else settings
-    lines += [""] + [f":- set({name}, {format_term(value)})."
-                     for name, value in settings_lines(settings)]
-    lines += ["", DEFINITIONS]
-    present = set(facts.signatures())
-    missing = [f"{p}/{a}" for p, a in map(mode_signature, (m for _, m in PLANE_MODES[2:]))
-               if (p, a) not in present]
-    if missing:  # a mode on a predicate without facts must fail, not raise
-        lines += [f":- dynamic {', '.join(missing)}.", ""]
-    body = "\n".join(lines) + "\n"
-    return body + facts.to_prolog()
+    lines = [format_directive(p.goal) if isinstance(p, Directive) else p
+             for p in background_parts(cls, facts, subsets=subsets, settings=settings)]
+    return "\n".join(lines) + "\n" + facts.to_prolog()
+
+
+def background_clauses(parts: Sequence[str | Directive], source: str) -> list[ReadClause]:
+    """The clauses of :func:`background_parts` as the reader would give them, at the
+    lines of the written file; the directives stay the terms they are built as, and
+    only the fixed definitions text is read (once)."""
+    out, line = [], 1
+    for part in parts:
+        if isinstance(part, Directive):
+            out.append(ReadClause(Struct(":-", (part.goal,)), line, 1))
+            line += 1
+            continue
+        if part == DEFINITIONS:
+            out += [ReadClause(c.term, c.line + line - 1, c.col)
+                    for c in _definitions(source)]
+        line += part.count("\n") + 1
+    return out
+
+
+@lru_cache(maxsize=8)
+def _definitions(source: str) -> tuple[ReadClause, ...]:
+    return tuple(parse_text(DEFINITIONS, source))
 
 
 def examples_text(cls: str, examples: Iterable[Sequence[str]]) -> str:
@@ -219,7 +265,8 @@ def dataset_problem(folder: str | os.PathLike[str], target: str, *, subsets: boo
                          f"{', '.join(dataset.classes) or 'none'})")
     source = f"{folder}[{target}.b]"
     kb = KnowledgeBase()
-    header = parse_text(background_text(target, FactBase(), subsets=subsets), source)
+    header = background_clauses(background_parts(target, FactBase(), subsets=subsets),
+                                source)
     modes, dets, values = read_background(header, kb, source)
     for fact in facts:
         args = tuple(python_term(a) for a in fact.args)

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Iterator
 from typing import NamedTuple
 
 from objcat.errors import InputError
-from objcat.relational.prolog import Term, Var, format_clause, read_terms
+from objcat.prolog import NIL, PString, Struct, Var, format_term, list_items, make_list, read_file
 
 
 class Fact(NamedTuple):
@@ -25,7 +25,7 @@ class Fact(NamedTuple):
         return len(self.args)
 
     def to_prolog(self) -> str:
-        return format_clause(self.pred, self.args)
+        return format_term(fact_term(self)) + "."
 
     def matches(self, pattern: tuple) -> bool:
         """True when every non-None entry of ``pattern`` equals the argument there."""
@@ -96,24 +96,34 @@ class FactBase:
             raise InputError(source, f"malformed fact list ({exc})") from None
 
 
+def fact_term(fact: Fact) -> object:
+    """The Prolog term of a fact (plane sets, tuples, become lists)."""
+    if not fact.args:
+        return fact.pred
+    return Struct(fact.pred, tuple(make_list(a) if isinstance(a, tuple) else a
+                                   for a in fact.args))
+
+
 def fact_from_term(term: object, source: str = "<text>") -> Fact:
     """A ground Prolog term as a Fact (lists become tuples); InputError otherwise."""
-    if isinstance(term, str):
+    if isinstance(term, str) and not isinstance(term, PString):
         return Fact(term, ())
-    if not isinstance(term, Term) or term.functor in (":-", "?-"):
+    if not isinstance(term, Struct) or term.functor in (":-", "?-"):
         raise InputError(source, f"not a fact: {term}")
     return Fact(term.functor, tuple(_ground(a, source) for a in term.args))
 
 
 def _ground(value: object, source: str) -> object:
-    if isinstance(value, list):
-        return tuple(_ground(v, source) for v in value)
-    if isinstance(value, Var | Term):
+    items = list_items(value) if isinstance(value, Struct) or value == NIL else None
+    if items is not None:
+        return tuple(_ground(v, source) for v in items)
+    if isinstance(value, Var | Struct | PString):
         raise InputError(source, f"fact argument is not an atom, number or list: {value}")
     return value
 
 
 def read_facts(path: str | os.PathLike[str]) -> FactBase:
     """Read back a fact base written by :meth:`FactBase.to_prolog` (directives skipped)."""
-    return FactBase(fact_from_term(t, str(path)) for t in read_terms(path)
-                    if not (isinstance(t, Term) and t.functor == ":-"))
+    return FactBase(fact_from_term(c.term, f"{path}:{c.line}:{c.col}")
+                    for c in read_file(path)
+                    if not (isinstance(c.term, Struct) and c.term.functor == ":-"))

@@ -21,8 +21,8 @@ from objcat.cloud import Cloud
 from objcat.errors import InputError
 from objcat.geometry.plane import Plane
 from objcat.ilp.engine import BUILTINS, TESTS, KnowledgeBase
-from objcat.ilp.terms import Struct, format_term, indicator, make_list
 from objcat.ilp.theory import Rule, Theory, read_theory
+from objcat.prolog import Struct, format_term, indicator, make_list
 from objcat.relational.dataset import EXAMPLES_FILE
 from objcat.relational.describe import ARITY
 from objcat.relational.describe import describe as describe_planes

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from objcat.ilp.engine import KnowledgeBase
-from objcat.ilp.terms import Struct, indicator, make_list
 from objcat.ilp.theory import Theory
+from objcat.prolog import Struct, indicator, make_list
 from objcat.relational.describe import ARITY
 from objcat.relational.facts import FactBase
 from objcat.scene.classify import rule_quality

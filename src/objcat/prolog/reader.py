@@ -13,8 +13,9 @@ import re
 from dataclasses import dataclass
 
 from objcat.errors import InputError
-from objcat.ilp.terms import NIL, PString, Struct, Var, list_items, make_list
 from objcat.io.files import read_text
+from objcat.prolog.ops import OpTable, default_ops
+from objcat.prolog.terms import NIL, PString, Struct, Var, list_items, make_list
 
 _SYMBOL_CHARS = "+-*/\\^<>=~:.?@#&$"
 MAX_DIGITS = 4000
@@ -28,8 +29,7 @@ _TOKEN = re.compile(r"""
     (?P<ws>\s+|%[^\n]*|/\*.*?\*/)
   | (?P<num>0'(?:\\.|''|[^\\])|0x[0-9a-fA-F]+|0o[0-7]+|0b[01]+
        |\d[\d_]*(?:\.\d+)?(?:[eE][+-]?\d+)?)
-  | (?P<var>[A-Z_][A-Za-z0-9_]*)
-  | (?P<name>[a-z][A-Za-z0-9_]*)
+  | (?P<word>[^\W\d]\w*)
   | (?P<qatom>'(?:[^'\\\n]|''|\\(?:x[0-9a-fA-F]+\\|[0-7]+\\|\n|.))*')
   | (?P<str>"(?:[^"\\\n]|""|\\(?:x[0-9a-fA-F]+\\|[0-7]+\\|\n|.))*")
   | (?P<bq>`(?:[^`\\\n]|``|\\(?:x[0-9a-fA-F]+\\|[0-7]+\\|.))*`)
@@ -92,27 +92,10 @@ class ReadClause:
     col: int
 
 
-def default_ops() -> dict[str, dict[str, tuple[int, str]]]:
-    infix = {":-": (1200, "xfx"), "-->": (1200, "xfx"), ";": (1100, "xfy"),
-             "|": (1100, "xfy"), "->": (1050, "xfy"), "*->": (1050, "xfy"),
-             ",": (1000, "xfy"), ":": (200, "xfy"), "**": (200, "xfx"), "^": (200, "xfy")}
-    for op in ("=", "\\=", "==", "\\==", "@<", "@>", "@=<", "@>=", "=..", "is", "=:=",
-               "=\\=", "<", ">", "=<", ">=", "as", ">:<", ":<"):
-        infix[op] = (700, "xfx")
-    for op in ("+", "-", "/\\", "\\/", "xor"):
-        infix[op] = (500, "yfx")
-    for op in ("*", "/", "//", "mod", "rem", "<<", ">>", "div", "rdiv", "divmod"):
-        infix[op] = (400, "yfx")
-    prefix = {":-": (1200, "fx"), "?-": (1200, "fx"), "\\+": (900, "fy"), "-": (200, "fy"),
-              "+": (200, "fy"), "\\": (200, "fy"), "#": (200, "fy"),
-              "dynamic": (1150, "fx"), "discontiguous": (1150, "fx"), "table": (1150, "fx")}
-    return {"infix": infix, "prefix": prefix, "postfix": {}}
-
-
 class _Reader:
     def __init__(self, text: str, source: str):
         self.text, self.source = text, source
-        self.ops = default_ops()
+        self.ops: OpTable = default_ops()
         self.tokens: list[Token] = []
         self.i = 0
         self.contexts: list[str | None] = [None]  # what the term being read is part of
@@ -171,6 +154,8 @@ class _Reader:
                 kind, value = "str", PString(self._unquote(value, pos))
             elif kind in ("sym", "solo"):
                 kind = "name"
+            elif kind == "word":  # SWI: a capital (any script) or _ starts a variable
+                kind = "var" if value[0] == "_" or value[0].isupper() else "name"
             self.tokens.append(Token(kind, value, pos, layout))
             pos, layout = m.end(), False
         self.tokens.append(Token("eof", None, len(text), True))
