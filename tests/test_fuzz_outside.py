@@ -22,7 +22,7 @@ from objcat.errors import InputError
 from objcat.io.meshes import read_mesh
 from objcat.io.pcd import ENCODINGS, decode_pcd, encode_pcd
 from objcat.io.ply import decode_ply, encode_ply
-from objcat.prolog import NIL, PString, Struct, Var, parse_text
+from objcat.prolog import NIL, PString, Struct, Var, format_term, parse_text
 
 FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
@@ -200,7 +200,7 @@ def ours(term) -> str:
         elif isinstance(t, bool):
             raise AssertionError("no booleans in terms")
         elif isinstance(t, int):
-            out.append(f"i({t})")
+            out.append(f"i({format_term(t)})")  # str() refuses 4300 digits and more
         elif isinstance(t, float):
             out.append(f"f({t:.17g})")
         elif isinstance(t, str):
@@ -218,19 +218,18 @@ def _codes(text: str) -> str:
     return "[" + ",".join(str(ord(c)) for c in text) + "]"
 
 
-# Operator names as plain atoms (``-``, ``~``, ``\\+`` as operands: ``a + ~ done``) are left
-# out, and so are curly terms next to operators (``-{a}``): where SWI-Prolog reads or
-# refuses them differs from objcat in corner cases (a known difference, docs/ilp.md).
+# Operator names as plain atoms (``a + ~ done``, ``- ^``, ``\\+ = a``), curly terms next to
+# operators (``- {a}``; ``-{a}`` is a dict tag in SWI-Prolog, which objcat refuses by name)
+# and ':-' as both a prefix and an infix operator are all in: objcat decides them as
+# SWI-Prolog does.
 atoms = st.sampled_from(["a", "b", "foo", "'A b'", "'it''s'", "'\\n'", "'\\x41\\'", "[]",
-                         "'\\8'", "'\\e'", "'hello'", "'-'", "'done'"])
+                         "'\\8'", "'\\e'", "'hello'", "'-'", "'done'", "-", "~", "\\+", "^",
+                         "=", ";", ":-", "done", "'|'", "{}"])
 numbers = st.sampled_from(["0", "7", "-3", "0'a", "0x1F", "12345678901234567890123", "1.5",
                            "2.0e3", "1e400", "0b101", "9" * 4500, "1_000"])
-# ':-' (both a prefix and an infix operator of priority 1200) is left out: after a prefix
-# operator (``~ :- a``) SWI-Prolog refuses what objcat reads as ~(:-(a)), a known
-# difference (docs/ilp.md); a clause's own ':-' is exercised by every other test.
 infix = st.sampled_from([" , ", ",", " ; ", " -> ", " = ", " ===> ", " + ", "-", " * ",
-                         " ^ ", " ** ", " is ", " | ", " mod "])
-prefix = st.sampled_from(["- ", "-", "\\+ ", "~ ", "~", "+"])
+                         " ^ ", " ** ", " is ", " | ", " mod ", " :- ", ":-", " : "])
+prefix = st.sampled_from(["- ", "-", "\\+ ", "~ ", "~", "+", ":- "])
 
 
 def prolog_terms():
@@ -243,7 +242,9 @@ def prolog_terms():
         st.lists(inner, min_size=1, max_size=3).map(lambda xs: f"f({', '.join(xs)})"),
         st.lists(inner, max_size=3).map(lambda xs: f"[{', '.join(xs)}]"),
         st.tuples(inner, inner).map(lambda p: f"[{p[0]}|{p[1]}]"),
-        inner.map(lambda t: "g({" + t + "})"),  # curly terms as arguments (see atoms)
+        inner.map(lambda t: "{" + t + "}"),
+        st.tuples(st.sampled_from(["-", "~ ", "\\+", "a = "]), inner).map(
+            lambda p: p[0] + "{" + p[1] + "}"),
     ), max_leaves=6)
 
 
@@ -271,9 +272,8 @@ def test_prolog_reads_as_swi_does(tmp_path, texts):
             assert error is not None, f"SWI-Prolog refuses t({text}), objcat reads it"
             one_line(error, str(path))
             continue
-        if error is not None:  # only a documented limit of objcat's reader
-            assert "at most" in error.problem or "not supported" in error.problem, (
-                f"SWI-Prolog reads t({text}), objcat: {error}")
+        if error is not None:  # the one refusal: SWI-Prolog 7's dicts (Tag{...})
+            assert "dict" in error.problem, f"SWI-Prolog reads t({text}), objcat: {error}"
             one_line(error, str(path))
             continue
         mine = [ours(c.term) for c in clauses

@@ -64,10 +64,20 @@ def test_long_operator_chains_and_deep_terms(tmp_path):
     rule = parse_text(f"a :- {body}.", "chain.pl")[0].term
     assert format_term(rule).count(",") == 19999
     deep = tmp_path / "deep.pl"
-    deep.write_text("t(" + "f(" * 10000 + "a" + ")" * 10000 + ").\n")
-    with pytest.raises(InputError, match="nested deeper") as caught:
-        read_file(deep)
-    assert caught.value.source == f"{deep}:1:1"
+    deep.write_text("t(" + "f(" * 10000 + "a" + ")" * 10000 + ").\n"
+                    "t(" + "- " * 10000 + "a).\n"
+                    "t(" + "[" * 10000 + "]" * 10000 + ").\n")
+    nested, prefixed, lists = (c.term.args[0] for c in read_file(deep))  # read, as SWI does
+    for term, functor in ((nested, "f"), (prefixed, "-"), (lists, "[|]")):
+        depth = 0
+        while isinstance(term, Struct):
+            assert term.functor == functor
+            term, depth = term.args[0], depth + 1
+        # the innermost [] of 10,000 brackets is the empty list
+        assert (depth, term) == ((10000, "a") if functor != "[|]" else (9999, "[]"))
+        assert is_ground(nested) and term_vars(nested) == {}
+    assert format_term(nested) == "f(" * 10000 + "a" + ")" * 10000
+    assert format_term(substitute(prefixed, {})) == "- " * 9999 + "-a"  # not --a
 
 
 def test_postfix_operators_read_as_in_swi():
@@ -77,8 +87,18 @@ def test_postfix_operators_read_as_in_swi():
         "t(done(a))", "t(-done(a))", "t(done(a) + b)"]
 
 
+def test_integers_of_any_length_read_and_write_back():
+    """SWI-Prolog's integers are unbounded (Python's str/int refuse 4300 digits)."""
+    digits = "9" * 5000 + "1" * 3000
+    (clause,) = parse_text(f"t({digits}, -{digits}, 0x{'f' * 5000}).", "n.pl")
+    big, negative, hexa = clause.term.args
+    assert big == (10 ** 5000 - 1) * 10 ** 3000 + (10 ** 3000 - 1) // 9
+    assert negative == -big and hexa == 16 ** 5000 - 1
+    assert format_term(big) == digits and format_term(negative) == "-" + digits
+    assert parse_text(format_term(clause.term) + ".", "again.pl")[0].term == clause.term
+
+
 @pytest.mark.parametrize("text, problem", [
-    ("t(" + "9" * 5000 + ").", "5000 digits"),
     ("t('\\8').", "undefined escape"),
     ("t('\\x110000\\').", "bad \\\\x escape"),
     ("t(1.0e400).", "out of range"),

@@ -1,30 +1,31 @@
-"""A reader for the Prolog that ALEPH problem files contain.
+"""The one Prolog reader: text to terms of :mod:`objcat.prolog.terms`, as SWI-Prolog reads it.
 
-Standard Edinburgh syntax with the ISO operator table plus ALEPH's ``#`` prefix operator
-(for constant arguments in modes): facts, rules, directives, quoted atoms with escapes,
-numbers (``0'c``, floats, exponents), strings, lists, curly terms, ``%`` and ``/* */``
-comments, and user ``:- op(P, T, Name)`` directives. Errors are InputErrors whose source
-is ``file:line:col`` so an editor can jump to the spot.
+Standard Edinburgh syntax with the operator table of :mod:`objcat.prolog.ops` (SWI-Prolog's
+plus ALEPH's ``#``): facts, rules, directives, quoted atoms with escapes, numbers
+(``0'c``, ``0x1F``, floats, exponents, integers of any length), strings, lists, curly
+terms, ``%`` and ``/* */`` comments, and the file's own ``:- op(P, T, Name)`` directives.
+Errors are InputErrors whose source is ``file:line:col`` so an editor can jump to the spot.
+
+Input size is unbounded, so nothing here recurses on it: the parser's steps are
+generators run from an explicit stack (:func:`_run`), so a term 10,000 levels deep, an
+operator chain or a list of any length reads like a short one.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Generator
 from dataclasses import dataclass
 
 from objcat.errors import InputError
 from objcat.io.files import read_text
+from objcat.prolog.numbers import int_from_digits
 from objcat.prolog.ops import OpTable, default_ops
 from objcat.prolog.terms import NIL, PString, Struct, Var, list_items, make_list
 
 _SYMBOL_CHARS = "+-*/\\^<>=~:.?@#&$"
-MAX_DIGITS = 4000
-"""Longest number read (Python refuses to convert 4300 digits and more, and the work of
-converting grows with the square of the length)."""
-MAX_NESTING = 300
-"""Nested parentheses, arguments and prefix operators are read recursively: about this
-many levels fit in Python's stack (lists and operator chains of any length are read in
-loops)."""
+_FAST_DIGITS = 15
+"""Longer numbers go through the full reader (which reads integers of any length)."""
 _TOKEN = re.compile(r"""
     (?P<ws>\s+|%[^\n]*|/\*.*?\*/)
   | (?P<num>0'(?:\\.|''|[^\\])|0x[0-9a-fA-F]+|0o[0-7]+|0b[01]+
@@ -62,7 +63,7 @@ def _fast_args(text: str) -> tuple | None:
             args.append(make_list(stack))
             stack = None
             continue
-        if len(real or integer or "") > MAX_DIGITS or (real and "e" in real.lower()):
+        if len(real or integer or "") > _FAST_DIGITS or (real and "e" in real.lower()):
             return None  # the full reader says what is wrong (or right) with it
         if name is not None or quoted is not None or real is not None or integer is not None:
             value = name if name is not None else quoted if quoted is not None else \
@@ -90,6 +91,36 @@ class ReadClause:
     term: object
     line: int
     col: int
+
+
+def _run(goal: Generator):
+    """Run a parsing generator and every generator it yields (the sub-terms it asks for)
+    with an explicit stack: each ``yield sub`` is a call, the value sent back its result
+    (``yield (value,)`` hands back a value at once). So the depth of a term is bounded by
+    memory, not by Python's stack."""
+    stack, value = [goal], None
+    try:
+        while True:
+            try:
+                sub = stack[-1].send(value)
+            except StopIteration as done:
+                stack.pop()
+                if not stack:
+                    return done.value
+                value = done.value
+                continue
+            if type(sub) is tuple:  # a sub-term read without a frame of its own
+                value = sub[0]
+                continue
+            stack.append(sub)
+            value = None
+    finally:
+        for gen in reversed(stack):  # after an error: let each frame clean up
+            gen.close()
+
+
+_NOT = object()  # no leaf here
+_ENDS = {"args": (",", ")"), "list": (",", "]", "|"), None: (")", "}")}
 
 
 class _Reader:
@@ -154,6 +185,7 @@ class _Reader:
                 kind, value = "str", PString(self._unquote(value, pos))
             elif kind in ("sym", "solo"):
                 kind = "name"
+
             elif kind == "word":  # SWI: a capital (any script) or _ starts a variable
                 kind = "var" if value[0] == "_" or value[0].isupper() else "name"
             self.tokens.append(Token(kind, value, pos, layout))
@@ -168,9 +200,6 @@ class _Reader:
                 return ord(self._unquote("'" + body + "'", pos))
             return ord(body[0])
         text = text.replace("_", "")
-        if len(text) > MAX_DIGITS:
-            raise self.error(pos, f"a number of {len(text)} digits (at most {MAX_DIGITS} "
-                             "are supported)")
         for prefix, base in (("0x", 16), ("0o", 8), ("0b", 2)):
             if text.startswith(prefix):
                 return int(text[2:], base)
@@ -179,7 +208,7 @@ class _Reader:
             if value in (float("inf"), float("-inf")):
                 raise self.error(pos, f"float {text} is out of range")
             return value
-        return int(text)
+        return int_from_digits(text)  # any length, as SWI-Prolog's unbounded integers
 
     def _unquote(self, text: str, pos: int) -> str:
         quote, body, out, k = text[0], text[1:-1], [], 0
@@ -263,11 +292,8 @@ class _Reader:
                     if len(self.tokens) > 1 else self.error(pos, "unexpected end of file")
             self.varmap: dict[str, Var] = {}
             self.anon = 0
-            try:
-                term = self.parse(1200)
-            except RecursionError:
-                raise InputError(f"{self.source}:{where[0]}:{where[1]}",
-                                 f"syntax error: {self.depth_note}") from None
+            self.contexts = [None]
+            term = _run(self.parse(1200))
             tok = self.next()
             if tok.kind != "end":
                 raise self.error(tok.pos, f"operator expected, found {self._show(tok)}")
@@ -289,6 +315,42 @@ class _Reader:
                     else:
                         self.ops[table][name] = (priority, str(kind))
 
+    def _acts_infix(self, tok: Token) -> bool:
+        """Whether an infix operator name after a prefix operator is the infix operator
+        (``- = a``: ``-`` is an atom) rather than the prefix operator's atom operand
+        (``- ^``, ``[- ^|T]``), as SWI-Prolog decides: by what follows it."""
+        if not ((tok.kind == "name" or (tok.kind == "qname" and tok.value == "|"))
+                and tok.value in self.ops["infix"] and tok.value not in self.ops["prefix"]):
+            return False  # ('|' quoted is still the bar: SWI-Prolog refuses ~ '|' b)
+        return self._operand_after(tok)
+
+    def _no_dict(self, nxt: Token) -> None:
+        """SWI-Prolog reads ``Tag{...}`` in operand position as a dict (``a{}``,
+        ``-{x}``, ``_{k: v}``); objcat has no dicts, so it refuses them."""
+        if nxt.kind == "punct" and nxt.value == "{" and not nxt.layout_before:
+            raise self.error(nxt.pos, "SWI-Prolog reads Tag{...} as a dict, which objcat "
+                             "does not support (a space before '{' makes it a term)")
+
+    def _arg_max(self, name: str) -> int:
+        prec, kind = self.ops["prefix"][name]
+        return prec - 1 if kind == "fx" else prec
+
+    def _prefix_operand(self, nxt: Token, arg_max: int) -> bool:
+        """Whether a prefix operator applies to what follows it (else it is an atom).
+        SWI-Prolog decides an infix operator name after it by priority alone: one that
+        fits the argument is an atom operand (``- ^`` is -(^), ``\\+ ^ - a`` is
+        \\+(-(^, a)), ``\\+ = a`` an error), one that does not is the infix operator
+        (``- = a`` is =(-, a), ``\\+ ; b`` is ;(\\+, b)); quoted '|' is still the bar."""
+        infix_name = (nxt.kind == "name" or (nxt.kind == "qname" and nxt.value == "|")) \
+            and nxt.value in self.ops["infix"] and nxt.value not in self.ops["prefix"]
+        if not infix_name:
+            return self._is_term_start(nxt)
+        after = self.tokens[self.i + 1] if self.i + 1 < len(self.tokens) else None
+        if nxt.kind == "name" and after is not None and after.kind == "punct" \
+                and after.value == "(" and not after.layout_before:
+            return True  # - =(a, b): a call
+        return self.ops["infix"][nxt.value][0] <= arg_max
+
     def _is_term_start(self, tok: Token) -> bool:
         if tok.kind in ("var", "num", "str", "qname"):
             return True
@@ -298,27 +360,77 @@ class _Reader:
             return tok.value not in self.ops["infix"] or tok.value in self.ops["prefix"]
         return False
 
-    def parse(self, max_prec: int):
-        left, left_prec = self.primary(max_prec)
-        return self.infix_loop(left, left_prec, max_prec)
+    def _leaf(self):
+        """The next token as a whole term when it is one whatever follows (a number, a
+        string, a variable, an atom that is no operator and opens no argument list), read
+        without a generator frame (most arguments are such leaves); else _NOT."""
+        tok = self.tokens[self.i]
+        kind, value = tok.kind, tok.value
+        if kind == "num" or kind == "str":
+            self.i += 1
+            return value
+        if kind == "var" or (kind == "qname" and value != "|") or (
+                kind == "name" and value not in self.ops["infix"]
+                and value not in self.ops["prefix"] and value not in self.ops["postfix"]):
+            nxt = self.tokens[self.i + 1]  # a name is never the clause's last token
+            if nxt.kind == "punct" and nxt.value in "({" and not nxt.layout_before:
+                return _NOT  # a call, or a dict that primary refuses
+            if kind == "var":
+                self.i += 1
+                return self._var(value)
+            self.i += 1
+            return value
+        return _NOT
 
-    @property
-    def depth_note(self) -> str:
-        return f"terms nested deeper than about {MAX_NESTING} levels are not supported"
+    def _var(self, name: str) -> Var:
+        if name == "_":
+            self.anon += 1
+            return Var(f"_G{self.anon}")
+        return self.varmap.setdefault(name, Var(name))
+
+    def _may_continue(self) -> bool:
+        """Whether the next token can be an infix or postfix operator."""
+        tok = self.tokens[self.i]
+        return tok.kind == "name" or (tok.kind == "punct" and tok.value in (",", "|"))
+
+    def parse(self, max_prec: int):
+        """A term of priority up to ``max_prec``: a generator for :func:`_run`, or
+        ``(term,)`` when it is a leaf nothing can extend."""
+        leaf = self._leaf()
+        if leaf is not _NOT and not self._may_continue():
+            return (leaf,)
+        return self._parse(max_prec, leaf)
+
+    def _parse(self, max_prec: int, leaf):
+        if leaf is _NOT:
+            left, left_prec = yield self.primary(max_prec)
+        else:
+            left, left_prec = leaf, 0
+        return (yield self._infix_loop(left, left_prec, max_prec, None))[0]
 
     def argument(self, context: str | None):
         """An argument (``args``), a list element (``list``) or a bracketed term (None).
         Like SWI-Prolog, an argument may be an operator term of any priority (``f(a :- b)``,
         ``f(a ; b)``); only the comma (and in a list the bar) ends it."""
+        leaf = self._leaf()
+        if leaf is not _NOT:
+            tok = self.tokens[self.i]
+            if tok.kind == "punct" and tok.value in _ENDS[context]:
+                return (leaf,)
+        return self._argument(context, leaf)
+
+    def _argument(self, context: str | None, leaf):
         self.contexts.append(context)
-        try:
-            return self.parse(1200)
-        finally:
-            self.contexts.pop()
+        term = yield self._parse(1200, leaf)
+        self.contexts.pop()
+        return term
 
     def _infix_op(self, tok: Token) -> tuple[str, int, str] | None:
         """(name, priority, type) when ``tok`` is an infix operator here."""
         name = tok.value
+        if tok.kind == "qname" and name == "|":  # quoted, SWI-Prolog's bar is infix even
+            op = self.ops["infix"].get("|")       # in a list or an argument: [a '|' b]
+            return None if op is None else ("|", op[0], op[1])
         if not (tok.kind == "name" or (tok.kind == "punct" and name in (",", "|"))):
             return None
         if tok.kind == "punct" and self.contexts[-1] is not None and (
@@ -327,16 +439,8 @@ class _Reader:
         op = self.ops["infix"].get(name)
         if op is None:
             return None
-        if name == "|":  # SWI-Prolog 7 reads a bar at 1100 as '|'(A, B), not ;/2
-            return "|", 1100, "xfy"
+        # SWI-Prolog 7 reads an infix bar as '|'(A, B) (priority 1105), not as ;/2
         return name, op[0], op[1]
-
-    def infix_loop(self, left, left_prec: int, max_prec: int, stop_xfy: int | None = None):
-        """Fold the infix and postfix operators that follow ``left``. A chain of xfy
-        operators (``a, b, c, ...``: a clause body) is read in a loop, not by recursion,
-        so its length is not bounded by Python's stack; ``stop_xfy`` hands an xfy
-        operator of that priority back to the chain being read."""
-        return self._infix_loop(left, left_prec, max_prec, stop_xfy)[0]
 
     def _infix_loop(self, left, left_prec: int, max_prec: int, stop_xfy: int | None):
         while True:
@@ -361,13 +465,18 @@ class _Reader:
             self.next()
             if kind != "xfy":
                 ra = prec - 1 if kind[2] == "x" else prec
-                right = self.parse(ra)
+                right = yield self.parse(ra)
                 left, left_prec = Struct(name, (left, right)), prec
                 continue
             operands, names = [left], [name]
             while True:
-                operand, oprec = self.primary(prec)
-                operand, oprec = self._infix_loop(operand, oprec, prec, prec)
+                operand = self._leaf()
+                if operand is _NOT:
+                    operand, oprec = yield self.primary(prec)
+                else:
+                    oprec = 0
+                if self._may_continue():
+                    operand, oprec = yield self._infix_loop(operand, oprec, prec, prec)
                 operands.append(operand)
                 nxt = self._infix_op(self.peek())
                 if nxt is None or nxt[1] != prec or nxt[2] != "xfy" or oprec > prec - 1:
@@ -388,60 +497,64 @@ class _Reader:
         if kind == "str":
             return value, 0
         if kind == "var":
-            if value == "_":
-                self.anon += 1
-                return Var(f"_G{self.anon}"), 0
-            return self.varmap.setdefault(value, Var(value)), 0
+            self._no_dict(self.peek())
+            return self._var(value), 0
         if kind == "punct":
             if value == "(":
-                term = self.argument(None)
+                term = yield self.argument(None)
                 self.expect(")")
                 return term, 0
             if value == "[":
                 if self.peek().kind == "punct" and self.peek().value == "]":
                     self.next()
-                    return self._maybe_call(NIL, tok)
-                items = [self.argument("list")]
+                    return (yield self._maybe_call(NIL, tok))
+                items = [(yield self.argument("list"))]
                 while self.peek().kind == "punct" and self.peek().value == ",":
                     self.next()
-                    items.append(self.argument("list"))
+                    items.append((yield self.argument("list")))
                 tail = NIL
                 if self.peek().kind == "punct" and self.peek().value == "|":
                     self.next()
-                    tail = self.argument("list")
+                    tail = yield self.argument("list")
                 self.expect("]")
                 return make_list(items, tail), 0
             if value == "{":
                 if self.peek().kind == "punct" and self.peek().value == "}":
                     self.next()
-                    return self._maybe_call("{}", tok)
-                term = self.argument(None)
+                    return (yield self._maybe_call("{}", tok))
+                term = yield self.argument(None)
                 self.expect("}")
                 return Struct("{}", (term,)), 0
             raise self.error(tok.pos, f"unexpected {value!r}")
         if kind in ("name", "qname"):
             nxt = self.peek()
             if nxt.kind == "punct" and nxt.value == "(" and not nxt.layout_before:
-                return self._maybe_call(value, tok)
+                return (yield self._maybe_call(value, tok))
+            self._no_dict(nxt)
             if kind == "name" and value == "-" and nxt.kind == "num" and not nxt.layout_before:
                 self.next()
                 return -nxt.value, 0
-            if kind == "name" and value in self.ops["prefix"] and self._is_term_start(nxt) \
-                    and not (nxt.kind == "name" and nxt.value in self.ops["infix"]
-                             and nxt.value not in self.ops["prefix"]):
-                prec, pkind = self.ops["prefix"][value]
+            if kind == "name" and value in self.ops["prefix"] and self._prefix_operand(
+                    nxt, self._arg_max(value)):
+                prec = self.ops["prefix"][value][0]
                 if prec > max_prec:  # SWI-Prolog: a = \+ b is a priority clash
                     raise self.error(tok.pos, "operator priority clash")
-                arg_max = prec - 1 if pkind == "fx" else prec
-                arg = self.parse(arg_max)
+                arg_max = self._arg_max(value)
+                arg = yield self.parse(arg_max)
                 return Struct(value, (arg,)), prec
             if kind == "name" and value in self.ops["prefix"] and nxt.kind == "punct" \
                     and nxt.value == "|" and self.contexts[-1] != "list":
                 raise self.error(nxt.pos, "operator priority clash")  # as SWI-Prolog: - | a
-            if kind == "name" and (value in self.ops["infix"] or value in self.ops["prefix"]):
-                prec = max(self.ops["infix"].get(value, (0,))[0],
-                           self.ops["prefix"].get(value, (0,))[0])
-                return value, (prec if prec <= max_prec else 0)
+            if kind == "name" and value in self.ops["prefix"]:
+                # an operator as an atom: a prefix one keeps its priority as a left
+                # operand (SWI-Prolog refuses (a, :- , b)), not as a right one (a = \+);
+                # an infix one is a plain operand (^ ** ^)
+                prec = self.ops["prefix"][value][0]
+                if prec <= max_prec:
+                    return value, prec
+                if self._infix_op(self.peek()) is not None:
+                    raise self.error(tok.pos, "operator priority clash")
+                return value, 0
             return value, 0
         if kind == "end":
             raise self.error(tok.pos, "unexpected end of clause")
@@ -452,10 +565,10 @@ class _Reader:
         if not (nxt.kind == "punct" and nxt.value == "(" and not nxt.layout_before):
             return name, 0
         self.next()
-        args = [self.argument("args")]
+        args = [(yield self.argument("args"))]
         while self.peek().kind == "punct" and self.peek().value == ",":
             self.next()
-            args.append(self.argument("args"))
+            args.append((yield self.argument("args")))
         self.expect(")")
         return Struct(name, tuple(args)), 0
 

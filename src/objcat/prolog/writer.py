@@ -24,6 +24,7 @@ import re
 from collections.abc import Sequence
 from functools import lru_cache
 
+from objcat.prolog.numbers import int_text
 from objcat.prolog.ops import INFIX, PREFIX
 from objcat.prolog.terms import CONS, PString, Struct, Var, list_items, rename_vars
 
@@ -51,7 +52,7 @@ def _format_number(value: int | float) -> str:
         if "inf" in text or "nan" in text:
             return {"inf": "inf", "-inf": "-inf"}.get(text, "nan")
         return text if ("." in text or "e" in text) else text + ".0"
-    return str(value)
+    return int_text(value)
 
 
 def _is_operator_atom(term: str) -> bool:
