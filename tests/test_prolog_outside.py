@@ -16,6 +16,7 @@ from objcat.prolog import (
     format_term,
     is_ground,
     list_items,
+    make_list,
     parse_text,
     read_file,
     substitute,
@@ -78,6 +79,33 @@ def test_long_operator_chains_and_deep_terms(tmp_path):
         assert is_ground(nested) and term_vars(nested) == {}
     assert format_term(nested) == "f(" * 10000 + "a" + ")" * 10000
     assert format_term(substitute(prefixed, {})) == "- " * 9999 + "-a"  # not --a
+
+
+def test_learning_with_deep_terms_and_long_integers(tmp_path, capsys):
+    """The engine's symbol table and the resolution walks take what the reader reads."""
+    deep = "f(" * 5000 + "a" + ")" * 5000
+    stem = problem(tmp_path, f"d({deep}).\nw(p1, {'9' * 5000}).\n")
+    stem.with_suffix(".n").write_text(f"c([q3,{deep}]).\n")
+    code, err = learn(stem, capsys)
+    assert code == 0, err
+    assert "big(B)" in stem.with_suffix(".rules.pl").read_text()
+
+
+def test_operator_atoms_read_as_in_swi():
+    """SWI-Prolog decides an operator name after a prefix operator by priority."""
+    text = ":- op(650, fy, ~).\n" + "".join(f"t(({t})).\n" for t in (
+        "- ^", "\\+ ^ - a", "- = a", "\\+ ; b", "- \\+ ; b", "a = \\+", "^ ** ^",
+        "[a '|' b]", "{:- '|'}", "- {a}"))
+    got = [c.term.args[0] for c in parse_text(text, "ops.pl")[1:]]
+    S = Struct
+    assert got == [S("-", ("^",)), S("\\+", (S("-", ("^", "a")),)), S("=", ("-", "a")),
+                   S(";", ("\\+", "b")), S(";", (S("-", ("\\+",)), "b")), S("=", ("a", "\\+")),
+                   S("**", ("^", "^")), make_list([S("|", ("a", "b"))]),
+                   S("{}", (S(":-", ("|",)),)), S("-", (S("{}", ("a",)),))]
+    for bad in ("\\+ = a", "- ^ a", "(a, :- , b)", "~ '|'", "- =", "-{a}", "a{}"):
+        with pytest.raises(InputError) as caught:
+            parse_text(f":- op(650, fy, ~).\nt(({bad})).", "ops.pl")
+        assert caught.value.source.startswith("ops.pl:2:")
 
 
 def test_postfix_operators_read_as_in_swi():

@@ -47,6 +47,10 @@ def bin_centre(term) -> float | None:
     return float(match.group(1)) if match else None
 
 
+_SHALLOW = 100
+"""Nesting depth up to which the term walks recurse (fast); deeper, explicit stacks."""
+
+
 class Symbols:
     """Interns ground terms as integer ids (lists and compounds by their element ids)."""
 
@@ -72,20 +76,63 @@ class Symbols:
             return ("f", term)
         return None
 
-    def intern(self, term) -> int:
+    def intern(self, term, depth: int = 0) -> int:
+        """The id of a ground term (numbered on first sight): recursive while shallow
+        (fast), deeper through :meth:`_walk`'s explicit stack, numbering the same."""
         key = self._key(term)
-        if key is None:
-            if isinstance(term, Var):
-                raise ValueError(f"not ground: {term}")
-            items = list_items(term)
-            if items is not None:
-                return self.intern_list([self.intern(i) for i in items])
-            key = ("c", term.functor, tuple(self.intern(a) for a in term.args))
+        if key is not None:
+            return self._id(key, term)
+        if depth >= _SHALLOW:
+            return self._walk(term, lambda node, ids: self._id(("c", node.functor, ids), node),
+                              self.intern_list, intern=True)
+        if isinstance(term, Var):
+            raise ValueError(f"not ground: {term}")
+        items = list_items(term)
+        if items is not None:
+            return self.intern_list([self.intern(i, depth + 1) for i in items])
+        return self._id(("c", term.functor, tuple(self.intern(a, depth + 1)
+                                                  for a in term.args)), term)
+
+    def _id(self, key, term) -> int:
         found = self._ids.get(key)
         if found is None:
             found = self._ids[key] = len(self._terms)
             self._terms.append(term)
         return found
+
+    def _walk(self, term, compound, proper_list, intern: bool):
+        """Post-order over ``term`` with an explicit stack (terms may be deep): leaves by
+        ``_key``, a proper list as one node over its items (``proper_list(ids)``), other
+        compounds by ``compound(node, ids)``; children left to right, as a recursion
+        would, so symbols are numbered the same. None (not found) propagates."""
+        done: list = []
+        stack: list = [(term, None)]
+        while stack:
+            node, children = stack.pop()
+            if children is None:
+                key = self._key(node)
+                if key is not None:
+                    done.append(self._id(key, node) if intern else self._ids.get(key))
+                    continue
+                if isinstance(node, Var):
+                    if intern:
+                        raise ValueError(f"not ground: {node}")
+                    done.append(None)
+                    continue
+                items = list_items(node)
+                children = (True, items) if items is not None else (False, node.args)
+                stack.append((node, children))
+                stack.extend((c, None) for c in reversed(children[1]))
+                continue
+            is_list, kids = children
+            n = len(kids)
+            ids = tuple(done[len(done) - n:]) if n else ()
+            del done[len(done) - n:]
+            if not intern and None in ids:
+                done.append(None)
+            else:
+                done.append(proper_list(ids) if is_list else compound(node, ids))
+        return done[0]
 
     def intern_list(self, ids: Sequence[int]) -> int:
         key = ("l", tuple(int(i) for i in ids))
@@ -96,23 +143,37 @@ class Symbols:
             self._items[found] = np.asarray(key[1], dtype=np.int64)
         return found
 
-    def lookup(self, term) -> int | None:
+    def lookup(self, term, depth: int = 0) -> int | None:
         """The id of a ground term if it was ever interned (None: it occurs nowhere)."""
         key = self._key(term)
-        if key is None:
+        if key is not None:
+            return self._ids.get(key)
+        if depth < _SHALLOW and isinstance(term, Struct):
             items = list_items(term)
             if items is not None:
-                ids = [self.lookup(i) for i in items]
+                ids = [self.lookup(i, depth + 1) for i in items]
                 return None if None in ids else self._ids.get(("l", tuple(ids)))
-            args = [self.lookup(a) for a in term.args]
+            args = [self.lookup(a, depth + 1) for a in term.args]
             return None if None in args else self._ids.get(("c", term.functor, tuple(args)))
-        return self._ids.get(key)
+        return self._walk(term, lambda node, ids: self._ids.get(("c", node.functor, ids)),
+                          lambda ids: self._ids.get(("l", ids)), intern=False)
 
     def term(self, sid: int):
         found = self._terms[sid]
-        if found is None and sid in self._items:
-            found = self._terms[sid] = make_list([self.term(int(i)) for i in self._items[sid]])
-        return found
+        if found is not None or sid not in self._items:
+            return found
+        stack = [sid]  # build nested lists bottom-up (no recursion: lists may nest deeply)
+        while stack:
+            top = stack[-1]
+            pending = [int(i) for i in self._items[top]
+                       if self._terms[int(i)] is None and int(i) in self._items]
+            if pending:
+                stack.extend(pending)
+                continue
+            stack.pop()
+            if self._terms[top] is None:
+                self._terms[top] = make_list([self._terms[int(i)] for i in self._items[top]])
+        return self._terms[sid]
 
     def items(self, sid: int) -> np.ndarray | None:
         """Element ids of a list symbol (None when the symbol is not a proper list)."""

@@ -58,51 +58,123 @@ class Bindings:
             term = found
         return term
 
-    def resolve(self, term):
-        """``term`` with every bound variable replaced by its value."""
+    def resolve(self, term, depth: int = 0):
+        """``term`` with every bound variable replaced by its value: recursive while
+        shallow (fast), then with an explicit stack (terms may be deep)."""
         term = self.walk(term)
-        if isinstance(term, Struct):
-            return Struct(term.functor, tuple(self.resolve(a) for a in term.args))
-        return term
+        if not isinstance(term, Struct):
+            return term
+        if depth < _SHALLOW:
+            return Struct(term.functor, tuple(self.resolve(a, depth + 1) for a in term.args))
+        done: list = []
+        stack: list = [(term, False)]
+        while stack:
+            node, expanded = stack.pop()
+            if not expanded:
+                node = self.walk(node)
+                if not isinstance(node, Struct):
+                    done.append(node)
+                    continue
+                stack.append((node, True))
+                stack.extend((a, False) for a in reversed(node.args))
+                continue
+            n = len(node.args)
+            args = tuple(done[len(done) - n:])
+            del done[len(done) - n:]
+            done.append(Struct(node.functor, args))
+        return done[0]
 
-    def unify(self, a, b) -> bool:
-        a, b = self.walk(a), self.walk(b)
-        if a is b:
-            return True
-        if isinstance(a, Var):
-            self.bind(a, b)
-            return True
-        if isinstance(b, Var):
-            self.bind(b, a)
-            return True
-        if isinstance(a, Struct):
-            if not isinstance(b, Struct) or a.functor != b.functor \
-                    or len(a.args) != len(b.args):
+    def unify(self, a, b, depth: int = 0) -> bool:
+        """Recursive while shallow (fast), then pairs left to right from an explicit
+        stack, binding in the same order."""
+        if depth < _SHALLOW:
+            a, b = self.walk(a), self.walk(b)
+            if a is b:
+                return True
+            if isinstance(a, Var):
+                self.bind(a, b)
+                return True
+            if isinstance(b, Var):
+                self.bind(b, a)
+                return True
+            if isinstance(a, Struct):
+                if not isinstance(b, Struct) or a.functor != b.functor \
+                        or len(a.args) != len(b.args):
+                    return False
+                return all(self.unify(x, y, depth + 1)
+                           for x, y in zip(a.args, b.args, strict=True))
+            if isinstance(b, Struct):
                 return False
-            return all(self.unify(x, y) for x, y in zip(a.args, b.args, strict=True))
-        if isinstance(b, Struct):
-            return False
-        return type(a) is type(b) and a == b
+            return type(a) is type(b) and a == b
+        pairs = [(a, b)]
+        while pairs:
+            a, b = pairs.pop()
+            a, b = self.walk(a), self.walk(b)
+            if a is b:
+                continue
+            if isinstance(a, Var):
+                self.bind(a, b)
+                continue
+            if isinstance(b, Var):
+                self.bind(b, a)
+                continue
+            if isinstance(a, Struct):
+                if not isinstance(b, Struct) or a.functor != b.functor \
+                        or len(a.args) != len(b.args):
+                    return False
+                pairs.extend(zip(reversed(a.args), reversed(b.args), strict=True))
+                continue
+            if isinstance(b, Struct) or not (type(a) is type(b) and a == b):
+                return False
+        return True
 
     def ground(self, term) -> bool:
-        term = self.walk(term)
-        if isinstance(term, Var):
-            return False
-        if isinstance(term, Struct):
-            return all(self.ground(a) for a in term.args)
+        stack = [term]
+        while stack:
+            term = self.walk(stack.pop())
+            if isinstance(term, Var):
+                return False
+            if isinstance(term, Struct):
+                stack.extend(term.args)
         return True
 
 
-def rename(term, mapping: dict):
-    """``term`` with its variables replaced by fresh ones (``mapping`` collects them)."""
+_SHALLOW = 100
+"""Nesting depth up to which the walks recurse (fast); deeper, they use explicit stacks."""
+
+
+def rename(term, mapping: dict, depth: int = 0):
+    """``term`` with its variables replaced by fresh ones (``mapping`` collects them, in
+    order of first occurrence; recursive while shallow, then an explicit stack)."""
     if isinstance(term, Var):
         found = mapping.get(term)
         if found is None:
             found = mapping[term] = Var(f"_G{next(_fresh)}")
         return found
-    if isinstance(term, Struct):
-        return Struct(term.functor, tuple(rename(a, mapping) for a in term.args))
-    return term
+    if not isinstance(term, Struct):
+        return term
+    if depth < _SHALLOW:
+        return Struct(term.functor, tuple(rename(a, mapping, depth + 1) for a in term.args))
+    done: list = []
+    stack: list = [(term, False)]
+    while stack:
+        node, expanded = stack.pop()
+        if isinstance(node, Var):
+            found = mapping.get(node)
+            if found is None:
+                found = mapping[node] = Var(f"_G{next(_fresh)}")
+            done.append(found)
+        elif not isinstance(node, Struct):
+            done.append(node)
+        elif not expanded:
+            stack.append((node, True))
+            stack.extend((a, False) for a in reversed(node.args))
+        else:
+            n = len(node.args)
+            args = tuple(done[len(done) - n:])
+            del done[len(done) - n:]
+            done.append(Struct(node.functor, args))
+    return done[0]
 
 
 class FactIndex:

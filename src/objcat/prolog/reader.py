@@ -341,6 +341,8 @@ class _Reader:
         fits the argument is an atom operand (``- ^`` is -(^), ``\\+ ^ - a`` is
         \\+(-(^, a)), ``\\+ = a`` an error), one that does not is the infix operator
         (``- = a`` is =(-, a), ``\\+ ; b`` is ;(\\+, b)); quoted '|' is still the bar."""
+        if nxt.kind == "punct" and nxt.value == "," and self.contexts[-1] is None:
+            return self.ops["infix"][","][0] <= arg_max  # :- , a: an error, as in SWI
         infix_name = (nxt.kind == "name" or (nxt.kind == "qname" and nxt.value == "|")) \
             and nxt.value in self.ops["infix"] and nxt.value not in self.ops["prefix"]
         if not infix_name:
@@ -546,15 +548,11 @@ class _Reader:
                     and nxt.value == "|" and self.contexts[-1] != "list":
                 raise self.error(nxt.pos, "operator priority clash")  # as SWI-Prolog: - | a
             if kind == "name" and value in self.ops["prefix"]:
-                # an operator as an atom: a prefix one keeps its priority as a left
-                # operand (SWI-Prolog refuses (a, :- , b)), not as a right one (a = \+);
-                # an infix one is a plain operand (^ ** ^)
+                # an operator as an atom: a prefix one keeps its priority where it fits
+                # (- \+ ; b is ;(-(\+), b), a = \+ is =(a, \+)); an infix one is a
+                # plain operand (^ ** ^)
                 prec = self.ops["prefix"][value][0]
-                if prec <= max_prec:
-                    return value, prec
-                if self._infix_op(self.peek()) is not None:
-                    raise self.error(tok.pos, "operator priority clash")
-                return value, 0
+                return value, (prec if prec <= max_prec else 0)
             return value, 0
         if kind == "end":
             raise self.error(tok.pos, "unexpected end of clause")
