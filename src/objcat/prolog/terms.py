@@ -24,10 +24,50 @@ class Var:
         return self.name
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Struct:
     functor: str
     args: tuple
+
+    def __eq__(self, other) -> bool:
+        """Structural equality (as the dataclass would compare), walked with an explicit
+        stack: a term read from a file may be thousands of levels deep."""
+        if other.__class__ is not Struct:
+            return NotImplemented
+        stack = [(self, other)]
+        while stack:
+            a, b = stack.pop()
+            if a is b:
+                continue
+            if a.functor != b.functor or len(a.args) != len(b.args):
+                return False
+            for x, y in zip(a.args, b.args, strict=True):
+                if x.__class__ is Struct and y.__class__ is Struct:
+                    stack.append((x, y))
+                elif x.__class__ is Struct or y.__class__ is Struct or x != y:
+                    return False
+        return True
+
+    def __hash__(self) -> int:
+        """Equal terms hash equal; a flat term hashes as its (functor, args) tuple, a
+        nested one with each sub-term replaced by its hash (bottom-up, no recursion)."""
+        if not any(a.__class__ is Struct for a in self.args):
+            return hash((self.functor, self.args))
+        done: list[int] = []
+        stack: list = [(self, False)]
+        while stack:
+            node, expanded = stack.pop()
+            subs = [a for a in node.args if a.__class__ is Struct]
+            if not expanded and subs:
+                stack.append((node, True))
+                stack.extend((a, False) for a in reversed(subs))
+                continue
+            hashes = iter(done[len(done) - len(subs):]) if subs else iter(())
+            args = tuple(next(hashes) if a.__class__ is Struct else a for a in node.args)
+            if subs:
+                del done[len(done) - len(subs):]
+            done.append(hash((node.functor, args)))
+        return done[0]
 
     @property
     def indicator(self) -> tuple[str, int]:
