@@ -10,6 +10,7 @@ from __future__ import annotations
 
 _PIECE = 2000
 """Digits Python converts directly (well below the default limit of 4300)."""
+_LIMIT = 10 ** _PIECE
 
 
 def int_from_digits(digits: str) -> int:
@@ -22,7 +23,7 @@ def int_from_digits(digits: str) -> int:
 
 def int_text(value: int) -> str:
     """Decimal text of an integer, any size."""
-    if -10 ** _PIECE < value < 10 ** _PIECE:
+    if -_LIMIT < value < _LIMIT:
         return str(value)
     if value < 0:
         return "-" + int_text(-value)

@@ -34,7 +34,7 @@ _SYMBOL_ATOM = re.compile(r"[+\-*/\\^<>=~:.?@#&$]+\Z")
 _SYMBOL_CHARS = frozenset("+-*/\\^<>=~:.?@#&$")
 _ESCAPES = {"\\": "\\\\", "'": "\\'", "\n": "\\n", "\t": "\\t", "\r": "\\r", "\a": "\\a",
             "\b": "\\b", "\f": "\\f", "\v": "\\v", "\0": "\\0\\"}
-_SIMPLE = (str, int, float)
+_AFTER_PREFIX = frozenset("({+-*/\\^<>=~:.?@#&$")  # a space keeps -(a), - -a, - {a} apart
 
 
 @lru_cache(maxsize=1 << 16)
@@ -56,7 +56,8 @@ def _format_number(value: int | float) -> str:
 
 
 def _is_operator_atom(term: str) -> bool:
-    return (term in INFIX or term in PREFIX) and term not in _SOLO and term != ","
+    """An atom bracketed as an operand (``- (;)``, ``(-) = a``); ',' is written quoted."""
+    return (term in INFIX or term in PREFIX) and term not in ("[]", "!", "{}", ",")
 
 
 def _prefix_form(term: Struct) -> bool:
@@ -138,9 +139,70 @@ def format_term(term, max_priority: int = 1200, *, style: str = "spaced") -> str
         fast = _simple_text(term, sep)
         if fast is not None:
             return fast
+    return _text(term, max_priority, False, portray, sep, 0)
+
+
+_SHALLOW = 100
+"""Nesting depth up to which the writer recurses (fast); deeper, an explicit stack."""
+
+
+def _text(term, max_priority: int, operand: bool, portray: bool, sep: str,
+          depth: int) -> str:
+    """Recursive while shallow; a deeper sub-term goes to :func:`_iterative`."""
+    if not isinstance(term, Struct):
+        return _expand(term, max_priority, operand, portray, sep)[0]
+    if depth >= _SHALLOW:
+        return _iterative(term, max_priority, operand, portray, sep)
+    depth += 1
+    name, args = term.functor, term.args
+    if name == CONS and len(args) == 2:
+        items, tail = [], term
+        while isinstance(tail, Struct) and tail.functor == CONS and len(tail.args) == 2:
+            items.append(_text(tail.args[0], 999, False, portray, sep, depth))
+            tail = tail.args[1]
+        rest = "" if tail == "[]" and not isinstance(tail, PString) else \
+            "|" + _text(tail, 999, False, portray, sep, depth)
+        return "[" + sep.join(items) + rest + "]"
+    if len(args) == 2 and name in INFIX:
+        priority, kind = INFIX[name]
+        left = priority - (kind[0] == "x")
+        text = _text(args[0], left, True, portray, sep, depth)
+        tail = args[1]
+        while kind == "xfy" and isinstance(tail, Struct) and tail.functor == name \
+                and len(tail.args) == 2:
+            part = _text(tail.args[0], left, True, portray, sep, depth)
+            text += _glue(name, text[-1:], part[:1], portray) + part
+            tail = tail.args[1]
+        part = _text(tail, priority - (kind[2] == "x"), True, portray, sep, depth)
+        text += _glue(name, text[-1:], part[:1], portray) + part
+        return f"({text})" if priority > max_priority else text
+    if _prefix_form(term):
+        priority, kind = PREFIX[name]
+        inner = _text(args[0], priority - (kind[1] == "x"), True, portray, sep, depth)
+        space = " " if name[0].isalpha() or inner[:1] in _AFTER_PREFIX else ""
+        text = format_atom(name) + space + inner
+        return f"({text})" if priority > max_priority else text
+    return format_atom(name) + "(" + sep.join(
+        _text(a, 999, False, portray, sep, depth) for a in args) + ")"
+
+
+def _glue(op: str, before: str, after: str, portray: bool) -> str:
+    """The infix operator between its operands' texts (``before``: the left one's last
+    character, ``after``: the right one's first)."""
+    if op == ",":
+        return ", "
+    if not portray or op[0].isalpha():
+        return f" {op} "
+    left_space = " " if before in _SYMBOL_CHARS and op[0] in _SYMBOL_CHARS else ""
+    right_space = " " if after in _SYMBOL_CHARS and op[-1] in _SYMBOL_CHARS else ""
+    return left_space + op + right_space
+
+
+def _iterative(term, max_priority: int, operand: bool, portray: bool, sep: str) -> str:
+    """The same text as :func:`_text`, from an explicit stack of pieces still to write."""
     out: list[str] = []
     # pieces: str (written as is), _Glue, or (term, max_priority, operand)
-    stack: list = [(term, max_priority, False)]
+    stack: list = [(term, max_priority, operand)]
     while stack:
         piece = stack.pop()
         if isinstance(piece, str):
@@ -155,16 +217,9 @@ def format_term(term, max_priority: int = 1200, *, style: str = "spaced") -> str
 
 
 def _glued(glue: _Glue, out: list[str], portray: bool) -> str:
-    op = glue.text
-    if op == ",":
-        return ", "
-    if not portray or op[0].isalpha():
-        return f" {op} "
     before = out[-1][-1:] if out else ""
-    after = _leading(glue.right, glue.right_priority, True)
-    left_space = " " if before in _SYMBOL_CHARS and op[0] in _SYMBOL_CHARS else ""
-    right_space = " " if after in _SYMBOL_CHARS and op[-1] in _SYMBOL_CHARS else ""
-    return left_space + op + right_space
+    return _glue(glue.text, before, _leading(glue.right, glue.right_priority, True)[:1],
+                 portray)
 
 
 def _expand(term, max_priority: int, operand: bool, portray: bool, sep: str) -> list:
@@ -211,7 +266,7 @@ def _expand(term, max_priority: int, operand: bool, portray: bool, sep: str) -> 
         priority, kind = PREFIX[name]
         inner = priority - (kind[1] == "x")
         first = _leading(args[0], inner, True)
-        space = " " if name[0].isalpha() or first in "(+-*/\\^<>=~:.?@#&$" else ""
+        space = " " if name[0].isalpha() or first in _AFTER_PREFIX else ""
         pieces = [format_atom(name) + space, (args[0], inner, True)]
         return ["("] + pieces + [")"] if priority > max_priority else pieces
     pieces = [format_atom(name) + "("]
