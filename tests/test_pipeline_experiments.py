@@ -94,10 +94,10 @@ def test_dataset_build_on_arena_scans_gives_the_experiments_dataset(arena, tmp_p
 
 
 def test_modes_drop_features():
-    full = modes("box")
-    ablated = modes("box", drop=("dr_xy", "dr_xz"))
+    full = [str(m) for m in modes("box")]  # Mode values, built without Prolog text
+    ablated = [str(m) for m in modes("box", drop=("dr_xy", "dr_xz"))]
     assert any("dr_xy" in m for m in full) and not any("dr_" in m for m in ablated)
-    reuse = modes("staircase", concepts=("step",), planes=False)
+    reuse = [str(m) for m in modes("staircase", concepts=("step",), planes=False)]
     assert reuse[0].startswith("modeh") and any("step(+planeset)" in m for m in reuse)
     assert not any("angle" in m for m in reuse)
 
