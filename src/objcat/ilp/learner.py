@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from objcat.errors import InputError
+from objcat.ilp.cache import CoverCache
 from objcat.ilp.engine import INTERVAL, KnowledgeBase, Table, bin_centre
 from objcat.ilp.probes import (
     Rows,
@@ -151,7 +152,8 @@ class SearchResult:
 
 def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.ndarray,
            settings: Settings, on_node: Callable[[int], None] | None = None,
-           composites: dict | None = None) -> SearchResult:
+           composites: dict | None = None, cache: CoverCache | None = None,
+           ids: np.ndarray | None = None) -> SearchResult:
     """Branch-and-bound over clauses from ``bottom`` in ALEPH's open-list order
     (``settings.search``, see the module docstring), scored on ``examples``.
 
@@ -163,6 +165,9 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
     prefix of its body. Sets of variables are bit masks here. ``on_node`` gets the
     number of nodes after each expansion. ``composites``: ``TableCache.composite``'s
     answers, shared by searches whose examples are a subset of the first one's.
+    ``cache`` (ALEPH's ``caching``, :mod:`objcat.ilp.cache`): children of at most
+    ``cache.max_length`` literals are counted from, or stored in, the coverage cache
+    (``ids``: the rows of ``examples`` among the cache's examples).
     """
     ev, maxlen = settings.evalfn, settings.clauselength
     need = bottom.later_inputs()
@@ -219,9 +224,16 @@ def search(kb: KnowledgeBase, bottom: Bottom, examples: np.ndarray, is_pos: np.n
             continue
         clen = length + 1
         rules = (code, clen, maxlen, noise, minpos, minacc, float(best.score), budget - nodes)
-        verdict = tables.judge(body, children, rules)
+        cached = cache is not None and clen <= cache.max_length
+        verdict = None if cached else tables.judge(body, children, rules)
         if verdict is None:
-            counts = tables.child_counts(body, children)
+            if cached:
+                prefix = [lits[j].literal for j in body]
+                counts = cache.counts(kb, bottom.head, [prefix + [lits[k].literal]
+                                                        for k in kids],
+                                      examples, ids, is_pos)
+            else:
+                counts = tables.child_counts(body, children)
             top, keep, scores = _decide(counts, *rules, *((margin,) if margin else ()))
             pn, scores = counts.tolist(), scores.tolist()
             verdict = (top, *pn[max(top, 0)], [(i, scores[i], *pn[i]) for i in keep.tolist()])
@@ -283,6 +295,8 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
     composites: dict = {}     # valid for every search: their examples only shrink
     rng = np.random.default_rng(0)
     good: list[Rule] = []
+    cache = CoverCache(len(everything), settings.cache_clauselength) \
+        if settings.caching else None
     while remaining.any():
         left_ids = np.flatnonzero(remaining)
         seeds = [int(left_ids[0])]
@@ -301,7 +315,8 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
         for first in seeds:
             bottom = saturate(kb, problem.positives[first], head_mode, body_modes, settings.i)
             found = search(kb, bottom, everything[active], is_pos[active], settings,
-                           report if on_event is not None else None, composites)
+                           report if on_event is not None else None, composites,
+                           cache, np.flatnonzero(active))
             total_nodes += found.nodes
             if found.body is not None and found.score < settings.minscore:
                 found.body = None                  # ALEPH's minscore: not acceptable
@@ -327,7 +342,9 @@ def _induce(problem: Problem, on_event: Callable[[InduceEvent], None] | None) ->
         rules.append(rule)
         if on_event is not None:
             on_event(InduceEvent(len(rules), int(remaining.sum()), len(pos), total_nodes, rule))
-    return Theory(problem.target, tuple(rules), nodes=total_nodes, good=tuple(good))
+    return Theory(problem.target, tuple(rules), nodes=total_nodes, good=tuple(good),
+                  cache_hits=cache.hits if cache else 0,
+                  cache_proofs=cache.proofs if cache else 0)
 
 
 def _bin_slots(body: Sequence) -> list[tuple[int, int]]:
@@ -349,7 +366,8 @@ def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
                is_pos: np.ndarray, settings: Settings) -> tuple:
     """``--intervals``: widen the clause's bin constants, one bin at a time, to intervals
     of consecutive bins while its score (the search's evalfn) on ``examples`` goes up and
-    it stays acceptable; a widened ``p(B, '2+-0.25')`` is written
+    it stays acceptable, then let each interval grow over the bins that add no negative
+    (:func:`_generalised`); a widened ``p(B, '2+-0.25')`` is written
     ``p(B, R), in_bins(R, '2+-0.25', '3+-0.25')``."""
     spans = {slot: _bins_of(kb, body[slot[0]], slot[1]) for slot in _bin_slots(body)}
     bounds = {slot: (b.index(body[slot[0]].args[slot[1]]),) * 2
@@ -359,10 +377,14 @@ def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
         out = []
         for k, lit in enumerate(body):
             mine = [(j, b) for (kk, j), b in bnds.items() if kk == k and b[0] != b[1]]
+            args = list(lit.args)
+            for (kk, j), (lo, hi) in bnds.items():
+                if kk == k and lo == hi:    # one bin: the constant itself (maybe moved)
+                    args[j] = spans[(k, j)][lo]
             if not mine:
-                out.append(lit)
+                out.append(Struct(lit.functor, tuple(args)))
                 continue
-            args, tests = list(lit.args), []
+            tests = []
             for j, (lo, hi) in mine:
                 var = Var(f"_Bin{k}_{j}")
                 args[j] = var
@@ -370,9 +392,11 @@ def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
             out += [Struct(lit.functor, tuple(args)), *tests]
         return tuple(out)
 
+    def covers(bnds) -> np.ndarray:
+        return kb.covers(head, written(bnds), examples)
+
     def value(bnds) -> float | None:
-        clause = written(bnds)
-        covered = kb.covers(head, clause, examples)
+        covered = covers(bnds)
         p, n = int(np.sum(covered & is_pos)), int(np.sum(covered & ~is_pos))
         return score(settings.evalfn, p, n, 1 + len(body)) if acceptable(settings, p, n) \
             else None
@@ -389,4 +413,44 @@ def widen_bins(kb: KnowledgeBase, head, body: tuple, examples: np.ndarray,
         if step is None:
             break
         best, bounds = step[0], {**bounds, step[1]: step[2]}
+    if best is None:
+        return written(bounds)
+    for slot in bounds:
+        bounds = {**bounds, slot: _generalised(slot, bounds, spans[slot], covers, is_pos)}
     return written(bounds)
+
+
+def _generalised(slot, bounds: dict, span: list, covers: Callable, is_pos: np.ndarray
+                 ) -> tuple[int, int]:
+    """The interval of ``slot`` grown, on each side, over the bins whose examples hold no
+    negative the clause does not cover already: up to the last bin with a positive, then
+    half-way to the first bin that would add a negative (all the way when none does).
+
+    The score-driven steps stop at the first bin without a positive left to cover, so a
+    rule learned from steps with convex-hull ratios 3-5 and 7 stays at 3-5 and misses a
+    new step at 6; the bins up to the nearest negative are as much evidence for the
+    class as against it, and the middle of that gap is the choice that assumes least
+    (the margin of a threshold between the two classes). A bin constant is one value per
+    plane, so the clause with the interval [lo, hi] covers exactly the examples that one
+    of its single bins covers: the covers of each single bin (the other slots as they
+    are) give every interval's without more proofs."""
+    lo, hi = bounds[slot]
+    single = [covers({**bounds, slot: (b, b)}) for b in range(len(span))]
+    held = np.logical_or.reduce(single[lo:hi + 1])
+    negatives = held & ~is_pos
+
+    def reach(order: range) -> int:
+        last_pos = blocked = None
+        for b in order:
+            if (single[b] & ~is_pos & ~negatives).any():
+                blocked = b
+                break
+            if (single[b] & is_pos).any():
+                last_pos = b
+        start = order.start - order.step
+        inner = last_pos if last_pos is not None else start
+        if blocked is None:
+            return order.stop - order.step if len(order) else start
+        return inner + order.step * ((abs(blocked - inner) - 1 + 1) // 2)
+
+    return reach(range(lo - 1, -1, -1)), reach(range(hi + 1, len(span)))

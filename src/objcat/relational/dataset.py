@@ -45,9 +45,9 @@ from objcat.parallel import Executor
 from objcat.relational.describe import describe
 from objcat.relational.examples import Example, ExampleSet, load_examples, save_examples
 from objcat.relational.facts import FactBase, read_facts
-from objcat.relational.params import GRIDS, DescriptionParams
+from objcat.relational.params import GRIDS, SIZE_GRID, DescriptionParams
 from objcat.relational.truth import NOT_A_CLASS, GroundTruth, scene_truth
-from objcat.scenes.record import find_record
+from objcat.scenes.record import camera_pose, find_record
 from objcat.segment.params import KINECT_FAR_PARAMS, KINECT_PARAMS, SegmentationParams
 
 EXAMPLES_FILE = "examples.json"
@@ -57,6 +57,11 @@ DATASET_ENTRIES = (EXAMPLES_FILE, FACTS_FILE, ALEPH_FOLDER)
 """What a build writes; anything else in an existing dataset folder is carried over."""
 PARTS_SUFFIX = ".parts.npz"
 PLANE_SOURCES = ("segmented", "oracle")
+EXAMPLE_SOURCES = ("ground_truth", "candidates", "both")
+"""What a build's examples are: each object's planes (``ground_truth``), the detector's
+plane-set candidates labelled from ground truth (``candidates``:
+:mod:`objcat.relational.candidate_examples`; rules learned from them are trained as
+``objcat detect`` tests them), or both."""
 
 
 def parts_path(path: str | os.PathLike[str]) -> Path:
@@ -105,6 +110,10 @@ class BuildOptions:
     """``segmented``: the planes the region growing finds; ``oracle``: every surface part
     of the simulator (``<scene>.parts.npz`` beside the scene file) fitted as one plane,
     the perfect segmentation, to measure what the description and learner reach."""
+    examples: str = "ground_truth"
+    """One of :data:`EXAMPLE_SOURCES`."""
+    min_iou: float = 0.5
+    """``candidates``: the IoU with an object that makes a candidate its positive."""
 
     def __post_init__(self) -> None:
         if self.min_steps < 1:
@@ -112,6 +121,9 @@ class BuildOptions:
         if self.planes not in PLANE_SOURCES:
             raise InputError("planes", f"must be one of {', '.join(PLANE_SOURCES)}, got "
                              f"{self.planes!r}")
+        if self.examples not in EXAMPLE_SOURCES:
+            raise InputError("examples", f"must be one of {', '.join(EXAMPLE_SOURCES)}, "
+                             f"got {self.examples!r}")
 
 
 @dataclass(frozen=True)
@@ -153,11 +165,12 @@ or a frozen dataclass instance)."""
 
 ARENA_RENAME = (("pitch_ramp", "ramp"), ("roll_ramp", "ramp"))
 """The paper's five arena classes: its 'pitch/roll ramp' is one class."""
-ARENA_DESCRIPTION = DescriptionParams(frame="gravity", **GRIDS["22.5"])
+ARENA_DESCRIPTION = DescriptionParams(frame="gravity", **GRIDS["22.5"], **SIZE_GRID)
 """The arena datasets' description: the paper's language and its 22.5 degree bin grid,
 measured in the gravity-aligned frame (on a robot whose sensor pitches 20-60 degrees the
-sensor frame moves every tread and wall across bins; docs/experiments.md, issue 19's
-decomposition)."""
+sensor frame moves every tread and wall across bins), plus ``size/2`` (hull diameter
+bins, ours: a step's tread and a crate's top share every bin of the paper's language);
+docs/experiments.md, issue 19's decomposition."""
 ARENA_OPTIONS = BuildOptions(segmentation=KINECT_FAR_PARAMS, description=ARENA_DESCRIPTION,
                              skip_classes=NOT_A_CLASS + ("clutter",), rename=ARENA_RENAME)
 """How simulated rescue-arena scenes become examples, in ``objcat dataset build`` (which
@@ -272,7 +285,12 @@ def process_scene(item: tuple[str, int, str], options: BuildOptions,
     filters the examples and adds an extra per example."""
     path, number, key = item
     planes, facts, truth, (segment_ms, describe_ms) = analyse_scene_file(path, number, options)
-    examples = scene_examples(key, planes, truth, options)
+    examples = [] if options.examples == "candidates" else \
+        scene_examples(key, planes, truth, options)
+    if options.examples != "ground_truth":
+        given = {e.planes for e in examples}  # "both": a set keeps its ground-truth label
+        examples += [e for e in scan_candidate_examples(key, path, planes, truth, options)
+                     if e.planes not in given]
     owners = plane_owners(planes, truth.object_ids)
     extras: list = []
     if hook is not None:
@@ -280,6 +298,17 @@ def process_scene(item: tuple[str, int, str], options: BuildOptions,
                                 examples)
     return SceneExamples(key, facts.to_json(), tuple(examples), len(planes), len(owners),
                          segment_ms, describe_ms, tuple(extras))
+
+
+def scan_candidate_examples(key: str, path: str, planes: Sequence[Plane], truth: GroundTruth,
+                            options: BuildOptions) -> list[Example]:
+    """The detector's candidates of one scan as examples, formed with the pose the
+    detector gets (the scene's record) and the description's adjacency gap."""
+    from objcat.relational.candidate_examples import candidate_examples  # SciPy: not at start-up
+
+    return candidate_examples(key, planes, truth, camera_pose(path),
+                              options.description.adjacency_gap, dict(options.rename),
+                              options.skip_classes, options.min_iou)
 
 
 def write_dataset(out: Path, dataset: ExampleSet, facts: FactBase) -> None:

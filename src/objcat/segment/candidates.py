@@ -17,6 +17,8 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
+from scipy import ndimage
 from threadpoolctl import threadpool_limits
 
 from objcat.cloud import Cloud
@@ -71,10 +73,16 @@ def support_box(points: np.ndarray, plane: Plane) -> OrientedBox:
     on a convex-hull edge); the box reaches from the plane up to the highest point, so an
     object whose foot is hidden still gets its full height.
     """
+    return _support_box(points, plane, points @ plane.normal + plane.offset)[0]
+
+
+def _support_box(points: np.ndarray, plane: Plane, heights: np.ndarray
+                 ) -> tuple[OrientedBox, np.ndarray]:
+    """:func:`support_box` given the points' heights over the plane; also returns the
+    footprint (the 2D hull of the points in the plane's coordinates)."""
     up = plane.normal
     flat = (points - plane.centroid) @ plane.basis.T
     hull, _, _, _ = hull_measures(hull_survivors(flat))
-    heights = points @ up + plane.offset
     top = float(heights.max())
     if len(hull) < 3:
         edges = np.array([[1.0, 0.0]])
@@ -98,7 +106,7 @@ def support_box(points: np.ndarray, plane: Plane) -> OrientedBox:
                                                                    + plane.offset)
     center = foot + up * top / 2
     return OrientedBox(center=center, axes=np.vstack([in_plane, up]),
-                       size=np.array([hi[0] - lo[0], hi[1] - lo[1], top]))
+                       size=np.array([hi[0] - lo[0], hi[1] - lo[1], top])), hull
 
 
 @dataclass(frozen=True)
@@ -116,6 +124,8 @@ class Candidate:
     cluster_gap: height above the plane of the lowest point of the Euclidean cluster it
               was split from (patches segmenter; None when not split): a box standing
               on another box touches its support through the one below.
+    cut_off:  fraction of its image columns whose lowest pixel lies on the image's
+              bottom rows (organized clouds): its foot is out of view.
     """
 
     indices: np.ndarray
@@ -126,6 +136,7 @@ class Candidate:
     hidden_foot: float = 0.0
     hull_gap: float = 0.0
     cluster_gap: float | None = None
+    cut_off: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -139,6 +150,7 @@ class Extraction:
 
 
 SEGMENTERS = ("clusters", "patches")
+FLOATING = "not touching its support plane"
 
 
 class CandidateExtractor:
@@ -177,6 +189,33 @@ class CandidateExtractor:
                       joined surface patches (:mod:`objcat.segment.patches`; organized
                       clouds only, an unorganized cloud keeps its clusters).
     grouper:          the :class:`PatchGrouper` (default parameters when None).
+    join_margin, join_fraction: reassembly: a part below a floating part (or under a
+                      table's top) joins it when this fraction of its points projects
+                      into the upper part's footprint widened by the margin (metres).
+    join_slack:       reassembly: how far the lower part may reach above the upper's
+                      bottom (metres).
+    leg_width:        reassembly: under a table's top only parts at most this wide
+                      (their box's second side) join: legs, not objects under it.
+    join_size:        reassembly: a part kept for its hidden foot takes part too (as a
+                      floating one) when its footprint is at least this long (metres):
+                      furniture, not a tabletop object behind another.
+    host_span:        second pass: a part on a nested support reaching across this
+                      fraction of it (along the part's longest direction) belongs to the
+                      host (an armchair's back cushion on its seat), not on it.
+    border_rows, out_of_view_reach: organized clouds: a part whose bottom edge lies
+                      mostly (``min_hidden_foot``) on the image's last ``border_rows``
+                      rows has its foot out of view: it counts as supported, and as over
+                      the support when within ``out_of_view_reach`` of its hull (the
+                      floor right in front of the camera is out of view too).
+    wall_depth, wall_height: a part at most ``wall_depth`` deep and at least
+                      ``wall_height`` high is a piece of wall, not an object (metres).
+    min_support_height: second pass: a further support plane lies at least this high
+                      above its parent (a pedestal's foot plate is part of the table).
+    raised_window, raised_height: second pass, organized clouds: points of a nested
+                      support's band whose mean height over a window of this many pixels
+                      (a side) exceeds ``raised_height + depth_noise / 8 * z^2`` belong
+                      to an object on it (a plate); window 1: off.
+
     segmentation:     plane segmentation parameters of the patches (Kinect preset).
     seed:             RANSAC seed.
     """
@@ -192,7 +231,13 @@ class CandidateExtractor:
                  passes: int = 2, filter_reach: float | None = 2.0,
                  filter_neighbours: int = 4, segmenter: str = "patches",
                  grouper: PatchGrouper | None = None,
-                 segmentation: SegmentationParams | None = None, seed: int = 0):
+                 segmentation: SegmentationParams | None = None, join_margin: float = 0.08,
+                 join_fraction: float = 0.6, join_slack: float = 0.02,
+                 leg_width: float = 0.12, min_support_height: float = 0.1,
+                 raised_window: int = 7, raised_height: float = 0.0025,
+                 join_size: float = 0.4, wall_depth: float = 0.1, wall_height: float = 1.2,
+                 host_span: float = 0.8, border_rows: int = 3,
+                 out_of_view_reach: float = 0.5, seed: int = 0):
         if segmenter not in SEGMENTERS:
             raise InputError("segmenter", f"must be one of {', '.join(SEGMENTERS)}, "
                                           f"got {segmenter!r}")
@@ -223,6 +268,19 @@ class CandidateExtractor:
         self.segmenter = segmenter
         self.grouper = grouper
         self.segmentation = segmentation
+        self.join_margin = join_margin
+        self.join_fraction = join_fraction
+        self.join_slack = join_slack
+        self.leg_width = leg_width
+        self.min_support_height = min_support_height
+        self.raised_window = raised_window
+        self.join_size = join_size
+        self.wall_depth = wall_depth
+        self.wall_height = wall_height
+        self.host_span = host_span
+        self.border_rows = border_rows
+        self.out_of_view_reach = out_of_view_reach
+        self.raised_height = raised_height
         self.seed = seed
 
     # ------------------------------------------------------------------ public
@@ -281,6 +339,7 @@ class CandidateExtractor:
         found: list[tuple[np.ndarray, Plane, np.ndarray | None]] = []  # (members, plane,
         #   the cluster it was split from); first the hosts of nested supports
         loose: list[tuple[np.ndarray, Plane]] = []  # clusters that may hold several objects
+        host_tops: list[Plane] = []  # the nested support of each host, in found's order
         while work:
             plane, clusters, level = work.pop(0)
             clock = time.perf_counter()
@@ -293,7 +352,9 @@ class CandidateExtractor:
                                                   len(supports), scene)
                 if nested is not None:
                     supports.append(nested)
-                    host, objects = self._host_and_objects(points, members, nested)
+                    host, objects = self._host_and_objects(
+                        points, members, nested, index[members], cloud.shape
+                        if cloud.is_organized else None)
                     hosts.append(([host], nested))
                     work.append((nested, objects, level + 1))
                 else:
@@ -306,6 +367,7 @@ class CandidateExtractor:
                 else:
                     loose.append((members, plane))
             found += [(np.concatenate(parts), plane, None) for parts, _ in hosts]
+            host_tops += [top for _, top in hosts]
             timings["second_pass"] += _lap(clock)
         clock = time.perf_counter()
         if self.segmenter == "patches" and grid is not None and loose:
@@ -314,35 +376,153 @@ class CandidateExtractor:
             found += [(members, plane, None) for members, plane in loose]
         timings["patches"] = _lap(clock)
         clock = time.perf_counter()
-        for members, plane, whole in found:
-            pts = points[members]
-            support = self._lowest_support(pts, plane, supports)
-            cand = self._candidate(pts, index[members], support, grid)
-            if whole is not None and len(whole) > len(members):
-                cand = replace(cand, cluster_gap=float(
-                    (points[whole] @ support.normal + support.offset).min()))
-            reason = self._rejection(cand)
-            if reason is None:
-                candidates.append(cand)
+        parts = [_Part(members, plane, whole, host_tops[k:k + 1])
+                 for k, (members, plane, whole) in enumerate(found)]
+        for part in parts:
+            self._judge(part, points, index, grid, supports)
+        parts = self._reassemble(parts, points, index, grid, supports)
+        for part in parts:
+            if part.reason is None:
+                candidates.append(part.cand)
             else:
-                rejected.append((cand, reason))
+                rejected.append((part.cand, part.reason))
         timings["filters"] = _lap(clock)
         return Extraction(supports, candidates, rejected, timings)
 
     # ----------------------------------------------------------------- helpers
+    def _judge(self, part: _Part, points: np.ndarray, index: np.ndarray,
+               grid: np.ndarray | None, supports: list[Plane]) -> None:
+        """Fill in a part's support, candidate and rejection reason."""
+        pts = points[part.members]
+        support = self._lowest_support(pts, part.found_on, supports, part.tops)
+        cand, part.hull = self._candidate_and_footprint(pts, index[part.members], support,
+                                                        grid)
+        if part.whole is not None and len(part.whole) > len(part.members):
+            cand = replace(cand, cluster_gap=float(
+                (points[part.whole] @ support.normal + support.offset).min()))
+        part.support, part.cand = support, cand
+        part.reason = self._rejection(cand)
+        if part.reason == FLOATING and part.stands_on is not None:
+            part.reason = None
+
+    def _reassemble(self, parts: list[_Part], points: np.ndarray, index: np.ndarray,
+                    grid: np.ndarray | None, supports: list[Plane]) -> list[_Part]:
+        """Join the pieces of one object that clustering cut apart vertically, and let a
+        floating object stand on the thing below it.
+
+        A part that floats (not touching its support, no hidden foot) is either the upper
+        piece of an object whose middle is hidden or too thin to see (a chair's backrest
+        above the table that hides its seat, its legs below; an office chair's seat over
+        its base, the gas lift a few pixels wide; a pedestal table's top over its
+        column), or an object standing on something whose top was not seen as a support
+        (a box on a table seen edge-on). A piece wholly below it joins it when the
+        piece's footprint lies mostly inside its own (widened by ``join_margin``: legs,
+        a column, a base), or when its own footprint lies mostly over the piece's and
+        the piece's top stays more than ``max_gap`` under its bottom (a backrest over
+        the legs). When the piece's top reaches its bottom instead, it stands on the
+        piece (a box on a table). A host (a table with its top) or any kept part at
+        least ``join_size`` long takes the thin parts under its footprint: legs the
+        top's edge cut off.
+        """
+        order = sorted(range(len(parts)), key=lambda k: -len(parts[k].members))
+        gone: set[int] = set()
+        samples = [points[p.members][:: max(1, len(p.members) // 300)] for p in parts]
+        hulls: dict[tuple[int, str, int], np.ndarray] = {}
+
+        def footprint(k: int, plane: Plane) -> np.ndarray:
+            if parts[k].support is plane and parts[k].hull is not None:
+                return parts[k].hull  # the box's footprint, found by _judge
+            key = (k, plane.id, len(parts[k].members))
+            if key not in hulls:
+                hulls[key] = _footprint(points[parts[k].members], plane)
+            return hulls[key]
+
+        for u in order:
+            upper = parts[u]
+            floating = upper.reason == FLOATING or self._lifted(upper)
+            big = upper.reason is None and upper.cand.box.size[0] >= self.join_size
+            if u in gone or not (floating or upper.tops or big):
+                continue
+            plane = upper.support
+            sample_u = samples[u]
+            hull = footprint(u, plane)
+            if len(hull) < 3:
+                continue
+            reach = 2 * self.join_margin  # prefilter: footprints this far apart never join
+            lo, hi = hull.min(axis=0) - reach, hull.max(axis=0) + reach
+            bottom = float(upper.cand.gap)
+            if floating:
+                level = bottom
+            elif upper.tops:
+                level = max(float(t.centroid @ plane.normal + plane.offset)
+                            for t in upper.tops)
+            else:
+                level = float(upper.cand.box.size[2])
+            joined, stands = [], False
+            for j in order:
+                lower = parts[j]
+                if j == u or j in gone or (lower.tops and not floating):
+                    continue
+                sample = samples[j]
+                top = float((sample @ plane.normal + plane.offset).max())
+                if top > level + self.join_slack:
+                    continue
+                flat = (sample - plane.centroid) @ plane.basis.T
+                if (flat.max(axis=0) < lo).any() or (flat.min(axis=0) > hi).any():
+                    continue  # footprints apart
+                if not floating:
+                    if (lower.cand.box.size[1] <= self.leg_width
+                            and _within(sample, plane, hull, self.join_margin)
+                            >= self.join_fraction):
+                        joined.append(j)
+                    continue
+                if _within(sample, plane, hull, self.join_margin) >= self.join_fraction:
+                    joined.append(j)
+                    continue
+                hull_l = footprint(j, plane)
+                if len(hull_l) < 3 or _within(sample_u, plane, hull_l, self.join_margin
+                                              ) < self.join_fraction:
+                    continue
+                if top >= bottom - self.max_gap:
+                    stands = True
+                else:
+                    joined.append(j)
+            if joined:
+                gone.update(joined)
+                group = [upper] + [parts[j] for j in joined]
+                upper.members = np.sort(np.concatenate([p.members for p in group]))
+                wholes = [p.whole for p in group if p.whole is not None]
+                upper.whole = (np.unique(np.concatenate(wholes + [upper.members]))
+                               if wholes else None)
+                upper.tops = [t for p in group for t in p.tops]
+                self._judge(upper, points, index, grid, supports)
+                samples[u] = points[upper.members][:: max(1, len(upper.members) // 300)]
+            if stands and upper.reason == FLOATING:
+                upper.stands_on = True
+                upper.reason = None
+        return [p for k, p in enumerate(parts) if k not in gone]
+
+    def _lifted(self, part: _Part) -> bool:
+        """Whether a kept part of furniture size floats above its support (kept for its
+        hidden foot: a chair's backrest behind the seat that hides its foot)."""
+        cand = part.cand
+        gap = cand.gap if cand.cluster_gap is None else min(cand.gap, cand.cluster_gap)
+        return (part.reason is None and gap > self.max_gap
+                and cand.box.size[0] >= self.join_size)
+
     def _clusters_above(self, points: np.ndarray, subset: np.ndarray,
                         plane: Plane) -> list[np.ndarray]:
         """Clusters (as indices into ``points``) of the subset's points above the plane."""
-        heights = points[subset] @ plane.normal + plane.offset
-        floor = inlier_tolerance(points[subset], self.min_height, self.depth_noise)
-        above = subset[(heights > floor) & (heights < self.max_height)]
+        above = _above(points, subset, plane.normal, float(plane.offset), self.min_height,
+                       self.depth_noise, self.max_height)
         labels = euclidean_clusters(points[above], self.tolerance, self.min_points)
         count = int(labels.max(initial=-1)) + 1
-        order = np.argsort(labels, kind="stable")  # the -1 (too small) come first
-        starts = np.searchsorted(labels[order], np.arange(count + 1))
+        order, starts = _group_by_label(labels, count)
         return [above[order[starts[k]:starts[k + 1]]] for k in range(count)]
 
-    def _host_and_objects(self, points: np.ndarray, members: np.ndarray, nested: Plane
+    def _host_and_objects(self, points: np.ndarray, members: np.ndarray, nested: Plane,
+                          pixels: np.ndarray | None = None,
+                          shape: tuple[int, int] | None = None
                           ) -> tuple[np.ndarray, list[np.ndarray]]:
         """Split a cluster holding a nested support (a table, a chair seat) into its host
         and the objects standing on that support.
@@ -354,11 +534,20 @@ class CandidateExtractor:
         the top (a can by the table's edge touches the edge face). The host keeps
         the plane, its parts and the small bits above it; it is a candidate of its own,
         standing on the parent support (the paper: candidates are not modified).
+
+        Organized clouds: flat things on the top (a plate's well lies 5 mm above the
+        table, inside its inlier band) are found by height, not by the band: where the
+        mean height of the band's points in a small image window stands clearly above
+        the plane (:func:`_raised`), those points are above it too.
         """
         pts = points[members]
         heights = pts @ nested.normal + nested.offset
         floor = inlier_tolerance(pts, self.min_height, self.depth_noise)
-        above = np.flatnonzero(heights > floor)
+        raised = np.zeros(len(pts), dtype=bool)
+        if shape is not None and self.raised_window > 1:
+            raised = _raised(heights, floor, pts[:, 2], pixels, shape, self.raised_window,
+                             self.raised_height, self.depth_noise / 8, self.min_points // 2)
+        above = np.flatnonzero((heights > floor) | raised)
         below = np.flatnonzero(heights < -floor)
         objects = []
         is_host = np.ones(len(members), dtype=bool)
@@ -374,6 +563,8 @@ class CandidateExtractor:
             if joined[k] and inside_fraction(pts[part], nested.centroid, nested.basis,
                                              nested.hull, self.hull_margin) < self.min_inside:
                 continue
+            if _spans(pts[part], nested, self.host_span):
+                continue  # an armchair's back cushion or armrest lying on its seat
             high = heights[part] < self.max_height
             objects.append(members[part[high]])
             is_host[part] = False
@@ -464,10 +655,13 @@ class CandidateExtractor:
         plane = support_plane(pts[fit.inliers], index[members[fit.inliers]], number, scene)
         if plane.normal @ parent.normal < np.cos(np.radians(self.parallel_angle)):
             return None  # the refit followed a wall the hypothesis cut through
+        if plane.centroid @ parent.normal + parent.offset < self.min_support_height:
+            return None  # a pedestal's foot or a chair's base plate, not a table
+
         return plane if plane.area >= self.min_support_area else None
 
     def _lowest_support(self, pts: np.ndarray, found_on: Plane,
-                        supports: list[Plane]) -> Plane:
+                        supports: list[Plane], own: list[Plane] | None = None) -> Plane:
         """The support a cluster stands on: of the planes it lies above, the nearest below
         it that it is over (region prior) or that it touches next to its visible part.
 
@@ -479,30 +673,45 @@ class CandidateExtractor:
             return found_on
         best, best_gap = found_on, np.inf
         for plane in supports:
-            gap = float((pts @ plane.normal + plane.offset).min())
+            if own and any(plane is t for t in own):
+                continue  # a table does not stand on its own top (or foot)
+            heights = pts @ plane.normal + plane.offset
+            gap = float(heights.min())
             if gap < -2 * self.plane_threshold or gap >= best_gap:
                 continue
             inside = inside_fraction(pts, plane.centroid, plane.basis, plane.hull,
                                      self.hull_margin)
-            if self._over(inside, gap, _hull_gap(pts, plane)):
-                best, best_gap = plane, gap
+            if inside >= self.min_inside or (gap <= self.max_gap and _hull_gap(
+                    pts, plane, self.max_gap, heights) <= self.rehome_reach):
+                best, best_gap = plane, gap  # as _over, the hull gap only when needed
         return best
 
     def _candidate(self, pts: np.ndarray, flat_indices: np.ndarray, plane: Plane,
                    grid: np.ndarray | None) -> Candidate:
         """The candidate of a cluster on ``plane``; ``grid``: the organized cloud's points
         (for the hidden-foot test), None for unorganized clouds."""
+        return self._candidate_and_footprint(pts, flat_indices, plane, grid)[0]
+
+    def _candidate_and_footprint(self, pts: np.ndarray, flat_indices: np.ndarray,
+                                 plane: Plane, grid: np.ndarray | None
+                                 ) -> tuple[Candidate, np.ndarray]:
+        """:meth:`_candidate` and the footprint of its box (the 2D hull in ``plane``)."""
         heights = pts @ plane.normal + plane.offset
         gap = float(heights.min())
         hidden = 0.0
         if gap > self.max_gap and grid is not None and self.min_hidden_foot is not None:
             hidden = occluded_foot(grid, flat_indices)
+        box, hull = _support_box(pts, plane, heights)
+        cut = 0.0
+        if grid is not None:
+            cut = _cut_off(flat_indices, grid.shape[0], grid.shape[1], self.border_rows)
         return Candidate(
-            indices=np.sort(flat_indices), support=plane.id, box=support_box(pts, plane),
+            indices=np.sort(flat_indices), support=plane.id, box=box,
             inside=inside_fraction(pts, plane.centroid, plane.basis, plane.hull,
                                    self.hull_margin),
-            gap=gap, hidden_foot=hidden, hull_gap=_hull_gap(pts, plane),
-        )
+            gap=gap, hidden_foot=hidden,
+            hull_gap=_hull_gap(pts, plane, self.max_gap, heights), cut_off=cut,
+        ), hull
 
     def _over(self, inside: float, gap: float, hull_gap: float) -> bool:
         """Region prior: over the plane's hull, or touching the plane's level right next
@@ -512,23 +721,176 @@ class CandidateExtractor:
 
     def _rejection(self, cand: Candidate) -> str | None:
         """Why a cluster is not a candidate (None: it is one)."""
-        if not self._over(cand.inside, cand.gap, cand.hull_gap):
+        out_of_view = (self.min_hidden_foot is not None
+                       and cand.cut_off >= self.min_hidden_foot)
+        if not (self._over(cand.inside, cand.gap, cand.hull_gap)
+                or (out_of_view and cand.hull_gap <= self.out_of_view_reach)):
             return "outside the support plane's hull"
         gap = cand.gap if cand.cluster_gap is None else min(cand.gap, cand.cluster_gap)
-        if gap > self.max_gap and (self.min_hidden_foot is None
-                                        or cand.hidden_foot < self.min_hidden_foot):
-            return "not touching its support plane"
+        if gap > self.max_gap and not out_of_view and (
+                self.min_hidden_foot is None or cand.hidden_foot < self.min_hidden_foot):
+            return FLOATING
         if cand.box.size.max() > self.max_extent:
             return "larger than an object"
+        if cand.box.size[1] <= self.wall_depth and cand.box.size[2] >= self.wall_height:
+            return "a wall"
         return None
 
 
-def _hull_gap(pts: np.ndarray, plane: Plane) -> float:
-    """Distance in the plane from a cluster's projected centroid to the plane's hull."""
-    flat = ((pts.mean(axis=0) - plane.centroid) @ plane.basis.T)[None]
-    if len(plane.hull) < 3 or points_in_polygon(flat, plane.hull)[0]:
+def _spans(pts: np.ndarray, plane: Plane, fraction: float) -> bool:
+    """Whether (N, 3) points on a support plane reach across at least ``fraction`` of
+    the plane's hull along their own longest direction in the plane: part of the
+    furniture whose top it is (a back cushion spans its seat), not a thing on it."""
+    flat = (pts[:: max(1, len(pts) // 500)] - plane.centroid) @ plane.basis.T
+    if len(flat) < 3 or len(plane.hull) < 3:
+        return False
+    centred = flat - flat.mean(axis=0)
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    axis = vectors[:, -1]
+    own = np.ptp(flat @ axis)
+    return bool(own >= fraction * np.ptp(plane.hull @ axis))
+
+
+@njit(cache=True)
+def _above(points: np.ndarray, subset: np.ndarray, normal: np.ndarray, offset: float,
+           min_height: float, depth_noise: float, max_height: float) -> np.ndarray:
+    """The ``subset`` rows of (N, 3) ``points`` above a plane's inlier band
+    (:func:`inlier_tolerance`) and below ``max_height``: one pass instead of numpy's
+    three gathers of the frame's points."""
+    out = np.empty(len(subset), dtype=np.int64)
+    k = 0
+    for i in subset:
+        h = (points[i, 0] * normal[0] + points[i, 1] * normal[1]
+             + points[i, 2] * normal[2]) + offset
+        band = min_height
+        if depth_noise > 0:
+            band = max(min_height, depth_noise * points[i, 2] ** 2)
+        if h > band and h < max_height:
+            out[k] = i
+            k += 1
+    return out[:k]
+
+
+@njit(cache=True)
+def _group_by_label(labels: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(order, starts): the positions of label 0's points, then label 1's, ... (each in
+    increasing position, as a stable argsort gives them) and where each label starts;
+    label -1 is left out. A counting sort: labels are few."""
+    starts = np.zeros(count + 1, dtype=np.int64)
+    for lab in labels:
+        if lab >= 0:
+            starts[lab + 1] += 1
+    for k in range(count):
+        starts[k + 1] += starts[k]
+    fill = starts[:-1].copy()
+    order = np.empty(starts[count], dtype=np.int64)
+    for i in range(len(labels)):
+        lab = labels[i]
+        if lab >= 0:
+            order[fill[lab]] = i
+            fill[lab] += 1
+    return order, starts
+
+
+def _cut_off(flat_indices: np.ndarray, h: int, w: int, rows: int) -> float:
+    """Fraction of a part's image columns whose lowest pixel lies in the image's last
+    ``rows`` rows: the part goes on below the picture (its foot out of view)."""
+    r, c = np.divmod(np.asarray(flat_indices, dtype=np.int64), w)
+    lowest = np.full(w, -1, dtype=np.int64)
+    np.maximum.at(lowest, c, r)
+    seen = lowest >= 0
+    return float(np.mean(lowest[seen] >= h - rows)) if seen.any() else 0.0
+
+
+def _hull_gap(pts: np.ndarray, plane: Plane, foot: float,
+              heights: np.ndarray | None = None, sample: int = 200) -> float:
+    """Distance in the plane from a cluster's foot (its points within ``foot`` of its
+    lowest) to the plane's hull: 0 when part of the foot is over the hull.
+
+    The foot, not the centroid: a table at the far end of the visible floor hides the
+    floor under it, so its centroid lies well outside the floor's hull while its front
+    legs stand inside it.
+    """
+    if heights is None:
+        heights = pts @ plane.normal + plane.offset
+    low = pts[heights <= heights.min() + foot]
+    flat = (low[:: max(1, len(low) // sample)] - plane.centroid) @ plane.basis.T
+    if len(plane.hull) < 3 or points_in_polygon(flat, plane.hull).any():
         return 0.0
-    return float(edge_distance(flat, plane.hull)[0])
+    return float(edge_distance(flat, plane.hull).min())
+
+
+def _within(pts: np.ndarray, plane: Plane, hull: np.ndarray, margin: float) -> float:
+    """Fraction of (N, 3) points whose projection into ``plane`` lies inside the 2D
+    ``hull`` or within ``margin`` of it."""
+    flat = (pts - plane.centroid) @ plane.basis.T
+    inside = points_in_polygon(flat, hull)
+    if (~inside).any():
+        inside[~inside] = edge_distance(flat[~inside], hull) <= margin
+    return float(inside.mean())
+
+
+def _raised(heights: np.ndarray, band: np.ndarray, depth: np.ndarray, pixels: np.ndarray,
+            shape: tuple[int, int], window: int, base: float, noise: float,
+            min_pixels: int) -> np.ndarray:
+    """Which points of a support's band (``|heights| <= band``) lie in a raised flat
+    region: the mean height of the band's points in a ``window`` x ``window`` image
+    window exceeds ``base + noise * depth^2``, in a connected region of at least
+    ``min_pixels`` such points.
+
+    A plate's well lies 5 mm above the table; the Kinect's noise there (1-2.5 m) is
+    2-6 mm per pixel, so no single pixel tells, while the mean over 49 of them is 7x
+    steadier. Only band points enter the mean, so the walls of a mug standing on the
+    table do not raise the table around it.
+    """
+    out = np.zeros(len(heights), dtype=bool)
+    flat_band = np.abs(heights) <= band
+    if not flat_band.any():
+        return out
+    rows, cols = np.divmod(pixels, shape[1])
+    r0, c0 = int(rows.min()), int(cols.min())
+    h, w = int(rows.max()) - r0 + 1, int(cols.max()) - c0 + 1
+    r, c = rows - r0, cols - c0
+    value = np.zeros((h, w))
+    count = np.zeros((h, w))
+    value[r[flat_band], c[flat_band]] = heights[flat_band]
+    count[r[flat_band], c[flat_band]] = 1.0
+    mean = ndimage.uniform_filter(value, window, mode="constant") / np.maximum(
+        ndimage.uniform_filter(count, window, mode="constant"), 1e-9)
+    high = flat_band & (mean[r, c] > base + noise * depth**2)
+    if not high.any():
+        return out
+    mask = np.zeros((h, w), dtype=bool)
+    mask[r[high], c[high]] = True
+    labels, n = ndimage.label(mask, structure=np.ones((3, 3)))
+    sizes = np.bincount(labels.reshape(-1), minlength=n + 1)
+    big = sizes >= min_pixels
+    big[0] = False
+    out[high] = big[labels[r[high], c[high]]]
+    return out
+
+
+def _footprint(pts: np.ndarray, plane: Plane) -> np.ndarray:
+    """The 2D convex hull of (N, 3) points projected into ``plane``."""
+    hull, _, _, _ = hull_measures(hull_survivors((pts - plane.centroid) @ plane.basis.T))
+    return hull
+
+
+@dataclass
+class _Part:
+    """One object in the making: its points (indices into the frame's filtered points),
+    the support it was found on, the cluster it was split from, the nested support it
+    hosts (a table's top), and once judged its support, candidate and rejection."""
+
+    members: np.ndarray
+    found_on: Plane
+    whole: np.ndarray | None = None
+    tops: list[Plane] = field(default_factory=list)
+    support: Plane | None = None
+    cand: Candidate | None = None
+    reason: str | None = None
+    stands_on: bool | None = None
+    hull: np.ndarray | None = None  # the candidate's footprint on ``support``
 
 
 def _lap(start: float) -> float:
