@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from objcat.ilp.terms import Struct, Var
+from objcat.prolog import Struct, Var
 
 
 def canonical(head, body: Sequence) -> tuple:
