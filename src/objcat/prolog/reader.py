@@ -39,6 +39,12 @@ _TOKEN = re.compile(r"""
   | (?P<solo>[!;])
 """, re.VERBOSE | re.DOTALL)
 
+_END_AFTER = " \t\r\n%"
+"""What may follow the '.' that ends a clause."""
+_LAID_TOKEN = re.compile(r"((?>(?:\s+|%[^\n]*|/\*.*?\*/)*))(?:" + _TOKEN.pattern.split(
+    "(?P<ws>\\s+|%[^\\n]*|/\\*.*?\\*/)\n  |", 1)[1] + ")", re.VERBOSE | re.DOTALL)
+"""Layout (read atomically, as the ws alternative of _TOKEN reads it piece by piece)
+and the token after it."""
 _LAYOUT = re.compile(r"(?:\s+|%[^\n]*|/\*.*?\*/)*", re.DOTALL)
 _SIMPLE_ARG = r"(?:[a-z][A-Za-z0-9_]*|'[^'\\\n]*'|-?\d+(?:\.\d+(?:[eE][+-]?\d+)?)?)"
 _ARG = rf"(?:{_SIMPLE_ARG}|\[\s*(?:{_SIMPLE_ARG}\s*(?:,\s*{_SIMPLE_ARG}\s*)*)?\])"
@@ -76,7 +82,7 @@ _ESC = {"n": "\n", "t": "\t", "r": "\r", "a": "\a", "b": "\b", "f": "\f", "v": "
         "0": "\0", "\\": "\\", "'": "'", '"': '"', "`": "`", "e": "\x1b", "s": " "}
 
 
-@dataclass
+@dataclass(slots=True)
 class Token:
     kind: str          # name, var, num, str, punct, end, eof
     value: object
@@ -93,11 +99,13 @@ class ReadClause:
     col: int
 
 
-def _run(goal: Generator):
+def _run(goal: Generator | tuple):
     """Run a parsing generator and every generator it yields (the sub-terms it asks for)
     with an explicit stack: each ``yield sub`` is a call, the value sent back its result
     (``yield (value,)`` hands back a value at once). So the depth of a term is bounded by
     memory, not by Python's stack."""
+    if type(goal) is tuple:  # a leaf nothing extends (a clause that is one atom)
+        return goal[0]
     stack, value = [goal], None
     try:
         while True:
@@ -149,49 +157,84 @@ class _Reader:
 
     # -- tokens
     def tokenize(self, pos: int = 0) -> int:
-        """Tokens of one clause from ``pos`` (through its end token); returns the new pos."""
+        """Tokens of one clause from ``pos`` (through its end token); returns the new pos.
+        One match reads the layout before a token and the token (:data:`_LAID_TOKEN`); the
+        rest (layout at the end of the text, errors) goes through :meth:`_token_at`."""
         self.tokens, self.i = [], 0
-        text, layout = self.text, True
-        while pos < len(text):
-            m = _TOKEN.match(text, pos)
+        tokens, text, layout, size = self.tokens, self.text, True, len(self.text)
+        append, laid = self.tokens.append, _LAID_TOKEN.match
+        while pos < size:
+            m = laid(text, pos)
             if m is None:
-                if text.startswith("/*", pos):
-                    raise self.error(pos, "unterminated block comment")
-                if text[pos] in "'\"`":
-                    raise self.error(pos, "unterminated quoted atom or string")
-                raise self.error(pos, f"unexpected character {text[pos]!r}")
-            kind = m.lastgroup
-            value = m.group()
-            if kind == "ws":
-                layout = True
-                pos = m.end()
+                pos, layout = self._token_at(pos, layout)
+                if pos < 0:
+                    return -pos
                 continue
-            if kind == "sym" and value == "." and (m.end() == len(text) or
-                                                    text[m.end()] in " \t\r\n%"):
-                self.tokens.append(Token("end", ".", pos, layout))
-                return m.end()
-            if kind == "sym" and value.endswith(".") and len(value) > 1 and (
-                    m.end() == len(text) or text[m.end()] in " \t\r\n%"):
+            kind = m.lastgroup
+            start = m.end(1)
+            if start > pos:
+                layout = True
+            value = m.group(kind)
+            pos = m.end()
+            if kind == "word":  # SWI: a capital (any script) or _ starts a variable
+                first = value[0]
+                append(Token("var" if first == "_" or first.isupper() else "name", value,
+                             start, layout))
+            elif kind == "punct":
+                append(Token("punct", value, start, layout))
+            elif kind == "sym" and value[-1] == "." and (pos == size or text[pos] in _END_AFTER):
+                if len(value) > 1:
+                    append(Token("name", value[:-1], start, layout))
+                    append(Token("end", ".", pos - 1, False))
+                else:
+                    append(Token("end", ".", start, layout))
+                return pos
+            else:
+                append(self._token(kind, value, start, layout))
+            layout = False
+        tokens.append(Token("eof", None, size, True))
+        return size
+
+    def _token_at(self, pos: int, layout: bool) -> tuple[int, bool]:
+        """Layout or one token at ``pos`` the slow way (where :data:`_LAID_TOKEN` does not
+        match): the new pos and layout flag, or ``(-pos, layout)`` after the end token."""
+        text = self.text
+        m = _TOKEN.match(text, pos)
+        if m is None:
+            if text.startswith("/*", pos):
+                raise self.error(pos, "unterminated block comment")
+            if text[pos] in "'\"`":
+                raise self.error(pos, "unterminated quoted atom or string")
+            raise self.error(pos, f"unexpected character {text[pos]!r}")
+        kind, value = m.lastgroup, m.group()
+        if kind == "ws":
+            return m.end(), True
+        if kind == "sym" and value.endswith(".") and (
+                m.end() == len(text) or text[m.end()] in _END_AFTER):
+            if len(value) > 1:
                 self.tokens.append(Token("name", value[:-1], pos, layout))
                 self.tokens.append(Token("end", ".", m.end() - 1, False))
-                return m.end()
-            if kind == "num":
-                value = self._number(value, pos)
-            elif kind == "qatom":
-                kind, value = "qname", self._unquote(value, pos)
-            elif kind == "str":
-                value = PString(self._unquote(value, pos))
-            elif kind == "bq":
-                kind, value = "str", PString(self._unquote(value, pos))
-            elif kind in ("sym", "solo"):
-                kind = "name"
-
-            elif kind == "word":  # SWI: a capital (any script) or _ starts a variable
-                kind = "var" if value[0] == "_" or value[0].isupper() else "name"
+            else:
+                self.tokens.append(Token("end", ".", pos, layout))
+            return -m.end(), layout
+        if kind == "word":
+            kind = "var" if value[0] == "_" or value[0].isupper() else "name"
             self.tokens.append(Token(kind, value, pos, layout))
-            pos, layout = m.end(), False
-        self.tokens.append(Token("eof", None, len(text), True))
-        return len(text)
+        else:
+            self.tokens.append(self._token(kind, value, pos, layout))
+        return m.end(), False
+
+    def _token(self, kind: str, value: str, pos: int, layout: bool) -> Token:
+        """The token of a match other than a word or an end."""
+        if kind == "num":
+            return Token("num", self._number(value, pos), pos, layout)
+        if kind == "qatom":
+            return Token("qname", self._unquote(value, pos), pos, layout)
+        if kind == "str" or kind == "bq":
+            return Token("str", PString(self._unquote(value, pos)), pos, layout)
+        if kind in ("sym", "solo"):
+            return Token("name", value, pos, layout)
+        return Token(kind, value, pos, layout)  # punct
 
     def _number(self, text: str, pos: int):
         if text.startswith("0'"):
