@@ -102,7 +102,8 @@ class ReadClause:
 def _run(goal: Generator | tuple):
     """Run a parsing generator and every generator it yields (the sub-terms it asks for)
     with an explicit stack: each ``yield sub`` is a call, the value sent back its result
-    (``yield (value,)`` hands back a value at once). So the depth of a term is bounded by
+    (``yield (value,)`` hands back a value at once; the steps take such values without
+    yielding them). So the depth of a term is bounded by
     memory, not by Python's stack."""
     if type(goal) is tuple:  # a leaf nothing extends (a clause that is one atom)
         return goal[0]
@@ -448,10 +449,12 @@ class _Reader:
 
     def _parse(self, max_prec: int, leaf):
         if leaf is _NOT:
-            left, left_prec = yield self.primary(max_prec)
+            sub = self.primary(max_prec)
+            left, left_prec = sub[0] if type(sub) is tuple else (yield sub)
         else:
             left, left_prec = leaf, 0
-        return (yield self._infix_loop(left, left_prec, max_prec, None))[0]
+        sub = self._continue(left, left_prec, max_prec, None)
+        return sub[0][0] if type(sub) is tuple else (yield sub)[0]
 
     def argument(self, context: str | None):
         """An argument (``args``), a list element (``list``) or a bracketed term (None).
@@ -487,106 +490,112 @@ class _Reader:
         # SWI-Prolog 7 reads an infix bar as '|'(A, B) (priority 1105), not as ;/2
         return name, op[0], op[1]
 
-    def _infix_loop(self, left, left_prec: int, max_prec: int, stop_xfy: int | None):
-        while True:
-            tok = self.peek()
-            post = self.ops["postfix"].get(tok.value) if tok.kind == "name" else None
-            if post is not None and post[0] <= max_prec and left_prec <= (
-                    post[0] - 1 if post[1] == "xf" else post[0]):
-                self.next()
-                left, left_prec = Struct(tok.value, (left,)), post[0]
-                continue
-            op = self._infix_op(tok)
-            if op is None:
-                break
-            name, prec, kind = op
-            if prec > max_prec:
-                break
-            la = prec - 1 if kind[0] == "x" else prec
-            if left_prec > la:
-                break
-            if kind == "xfy" and prec == stop_xfy:
-                break
+    def _step(self, left_prec: int, max_prec: int, stop_xfy: int | None):
+        """(name, priority, type) of the postfix or infix operator that extends a term of
+        priority ``left_prec`` here, None when the term ends."""
+        tok = self.tokens[self.i]
+        post = self.ops["postfix"].get(tok.value) if tok.kind == "name" else None
+        if post is not None and post[0] <= max_prec and left_prec <= (
+                post[0] - 1 if post[1] == "xf" else post[0]):
+            return tok.value, post[0], post[1]
+        op = self._infix_op(tok)
+        if op is None:
+            return None
+        name, prec, kind = op
+        if prec > max_prec:
+            return None
+        la = prec - 1 if kind[0] == "x" else prec
+        if left_prec > la:
+            return None
+        if kind == "xfy" and prec == stop_xfy:
+            return None
+        return op
+
+    def _continue(self, left, left_prec: int, max_prec: int, stop_xfy: int | None):
+        """``left`` extended by the operators that follow: ``((left, left_prec),)`` at once
+        when none does (most operands), else an :meth:`_infix_loop` generator."""
+        step = self._step(left_prec, max_prec, stop_xfy)
+        if step is None:
+            return ((left, left_prec),)
+        return self._infix_loop(left, max_prec, stop_xfy, step)
+
+    def _infix_loop(self, left, max_prec: int, stop_xfy: int | None, step):
+        while step is not None:
+            name, prec, kind = step
             self.next()
-            if kind != "xfy":
+            if kind == "xf" or kind == "yf":
+                left, left_prec = Struct(name, (left,)), prec
+            elif kind != "xfy":
                 ra = prec - 1 if kind[2] == "x" else prec
-                right = yield self.parse(ra)
+                sub = self.parse(ra)
+                right = sub[0] if type(sub) is tuple else (yield sub)
                 left, left_prec = Struct(name, (left, right)), prec
-                continue
-            operands, names = [left], [name]
-            while True:
-                operand = self._leaf()
-                if operand is _NOT:
-                    operand, oprec = yield self.primary(prec)
-                else:
-                    oprec = 0
-                if self._may_continue():
-                    operand, oprec = yield self._infix_loop(operand, oprec, prec, prec)
-                operands.append(operand)
-                nxt = self._infix_op(self.peek())
-                if nxt is None or nxt[1] != prec or nxt[2] != "xfy" or oprec > prec - 1:
-                    break
-                names.append(nxt[0])
-                self.next()
-            right = operands.pop()
-            while names:
-                right = Struct(names.pop(), (operands.pop(), right))
-            left, left_prec = right, prec
+            else:
+                operands, names = [left], [name]
+                while True:
+                    operand = self._leaf()
+                    if operand is _NOT:
+                        sub = self.primary(prec)
+                        operand, oprec = sub[0] if type(sub) is tuple else (yield sub)
+                    else:
+                        oprec = 0
+                    if self._may_continue():
+                        sub = self._continue(operand, oprec, prec, prec)
+                        operand, oprec = sub[0] if type(sub) is tuple else (yield sub)
+                    operands.append(operand)
+                    nxt = self._infix_op(self.peek())
+                    if nxt is None or nxt[1] != prec or nxt[2] != "xfy" or oprec > prec - 1:
+                        break
+                    names.append(nxt[0])
+                    self.next()
+                right = operands.pop()
+                while names:
+                    right = Struct(names.pop(), (operands.pop(), right))
+                left, left_prec = right, prec
+            step = self._step(left_prec, max_prec, stop_xfy)
         return left, left_prec
 
     def primary(self, max_prec: int):
+        """The term that starts here, before any infix or postfix operator: ``((term,
+        priority),)`` when it is read at once (an atom, a number, a variable), else a
+        generator for :func:`_run` (brackets, lists, calls, prefix operator terms)."""
         tok = self.next()
         kind, value = tok.kind, tok.value
         if kind == "num":
-            return value, 0
+            return ((value, 0),)
         if kind == "str":
-            return value, 0
+            return ((value, 0),)
         if kind == "var":
             self._no_dict(self.peek())
-            return self._var(value), 0
+            return ((self._var(value), 0),)
         if kind == "punct":
             if value == "(":
-                term = yield self.argument(None)
-                self.expect(")")
-                return term, 0
+                return self._bracketed(")")
             if value == "[":
                 if self.peek().kind == "punct" and self.peek().value == "]":
                     self.next()
-                    return (yield self._maybe_call(NIL, tok))
-                items = [(yield self.argument("list"))]
-                while self.peek().kind == "punct" and self.peek().value == ",":
-                    self.next()
-                    items.append((yield self.argument("list")))
-                tail = NIL
-                if self.peek().kind == "punct" and self.peek().value == "|":
-                    self.next()
-                    tail = yield self.argument("list")
-                self.expect("]")
-                return make_list(items, tail), 0
+                    return self._maybe_call(NIL)
+                return self._list()
             if value == "{":
                 if self.peek().kind == "punct" and self.peek().value == "}":
                     self.next()
-                    return (yield self._maybe_call("{}", tok))
-                term = yield self.argument(None)
-                self.expect("}")
-                return Struct("{}", (term,)), 0
+                    return self._maybe_call("{}")
+                return self._bracketed("}")
             raise self.error(tok.pos, f"unexpected {value!r}")
         if kind in ("name", "qname"):
             nxt = self.peek()
             if nxt.kind == "punct" and nxt.value == "(" and not nxt.layout_before:
-                return (yield self._maybe_call(value, tok))
+                return self._maybe_call(value)
             self._no_dict(nxt)
             if kind == "name" and value == "-" and nxt.kind == "num" and not nxt.layout_before:
                 self.next()
-                return -nxt.value, 0
+                return ((-nxt.value, 0),)
             if kind == "name" and value in self.ops["prefix"] and self._prefix_operand(
                     nxt, self._arg_max(value)):
                 prec = self.ops["prefix"][value][0]
                 if prec > max_prec:  # SWI-Prolog: a = \+ b is a priority clash
                     raise self.error(tok.pos, "operator priority clash")
-                arg_max = self._arg_max(value)
-                arg = yield self.parse(arg_max)
-                return Struct(value, (arg,)), prec
+                return self._prefix_term(value, prec, self._arg_max(value))
             if kind == "name" and value in self.ops["prefix"] and nxt.kind == "punct" \
                     and nxt.value == "|" and self.contexts[-1] != "list":
                 raise self.error(nxt.pos, "operator priority clash")  # as SWI-Prolog: - | a
@@ -595,21 +604,59 @@ class _Reader:
                 # (- \+ ; b is ;(-(\+), b), a = \+ is =(a, \+)); an infix one is a
                 # plain operand (^ ** ^)
                 prec = self.ops["prefix"][value][0]
-                return value, (prec if prec <= max_prec else 0)
-            return value, 0
+                return ((value, (prec if prec <= max_prec else 0)),)
+            return ((value, 0),)
         if kind == "end":
             raise self.error(tok.pos, "unexpected end of clause")
         raise self.error(tok.pos, f"unexpected {self._show(tok)}")
 
-    def _maybe_call(self, name, tok: Token):
+    def _bracketed(self, close: str):
+        """``( term )`` or ``{ term }`` after its opening bracket."""
+        sub = self.argument(None)
+        term = sub[0] if type(sub) is tuple else (yield sub)
+        self.expect(close)
+        return (term, 0) if close == ")" else (Struct("{}", (term,)), 0)
+
+    def _list(self):
+        """A list after its ``[`` (not ``[]``)."""
+        items = []
+        while True:
+            sub = self.argument("list")
+            items.append(sub[0] if type(sub) is tuple else (yield sub))
+            tok = self.tokens[self.i]
+            if not (tok.kind == "punct" and tok.value == ","):
+                break
+            self.i += 1
+        tail = NIL
+        if self.peek().kind == "punct" and self.peek().value == "|":
+            self.next()
+            sub = self.argument("list")
+            tail = sub[0] if type(sub) is tuple else (yield sub)
+        self.expect("]")
+        return make_list(items, tail), 0
+
+    def _prefix_term(self, name: str, prec: int, arg_max: int):
+        sub = self.parse(arg_max)
+        arg = sub[0] if type(sub) is tuple else (yield sub)
+        return Struct(name, (arg,)), prec
+
+    def _maybe_call(self, name):
+        """``name(args...)`` when an argument list follows at once, else the atom."""
         nxt = self.peek()
         if not (nxt.kind == "punct" and nxt.value == "(" and not nxt.layout_before):
-            return name, 0
+            return ((name, 0),)
+        return self._call(name)
+
+    def _call(self, name):
         self.next()
-        args = [(yield self.argument("args"))]
-        while self.peek().kind == "punct" and self.peek().value == ",":
-            self.next()
-            args.append((yield self.argument("args")))
+        args = []
+        while True:
+            sub = self.argument("args")
+            args.append(sub[0] if type(sub) is tuple else (yield sub))
+            tok = self.tokens[self.i]
+            if not (tok.kind == "punct" and tok.value == ","):
+                break
+            self.i += 1
         self.expect(")")
         return Struct(name, tuple(args)), 0
 
