@@ -136,6 +136,9 @@ class _Reader:
     def __init__(self, text: str, source: str):
         self.text, self.source = text, source
         self.ops: OpTable = default_ops()
+        # the three tables, changed in place by op/3 directives (looked up per token)
+        self._infix, self._prefix, self._postfix = (
+            self.ops["infix"], self.ops["prefix"], self.ops["postfix"])
         self.tokens: list[Token] = []
         self.i = 0
         self.contexts: list[str | None] = [None]  # what the term being read is part of
@@ -172,11 +175,10 @@ class _Reader:
                     return -pos
                 continue
             kind = m.lastgroup
-            start = m.end(1)
+            start, end = m.span(kind)
             if start > pos:
                 layout = True
-            value = m.group(kind)
-            pos = m.end()
+            value, pos = text[start:end], end
             if kind == "word":  # SWI: a capital (any script) or _ starts a variable
                 first = value[0]
                 append(Token("var" if first == "_" or first.isupper() else "name", value,
@@ -416,8 +418,8 @@ class _Reader:
             self.i += 1
             return value
         if kind == "var" or (kind == "qname" and value != "|") or (
-                kind == "name" and value not in self.ops["infix"]
-                and value not in self.ops["prefix"] and value not in self.ops["postfix"]):
+                kind == "name" and value not in self._infix
+                and value not in self._prefix and value not in self._postfix):
             nxt = self.tokens[self.i + 1]  # a name is never the clause's last token
             if nxt.kind == "punct" and nxt.value in "({" and not nxt.layout_before:
                 return _NOT  # a call, or a dict that primary refuses
@@ -432,7 +434,10 @@ class _Reader:
         if name == "_":
             self.anon += 1
             return Var(f"_G{self.anon}")
-        return self.varmap.setdefault(name, Var(name))
+        var = self.varmap.get(name)
+        if var is None:
+            var = self.varmap[name] = Var(name)
+        return var
 
     def _may_continue(self) -> bool:
         """Whether the next token can be an infix or postfix operator."""
@@ -484,7 +489,7 @@ class _Reader:
         if tok.kind == "punct" and self.contexts[-1] is not None and (
                 name == "," or self.contexts[-1] == "list"):
             return None
-        op = self.ops["infix"].get(name)
+        op = self._infix.get(name)
         if op is None:
             return None
         # SWI-Prolog 7 reads an infix bar as '|'(A, B) (priority 1105), not as ;/2
@@ -494,7 +499,7 @@ class _Reader:
         """(name, priority, type) of the postfix or infix operator that extends a term of
         priority ``left_prec`` here, None when the term ends."""
         tok = self.tokens[self.i]
-        post = self.ops["postfix"].get(tok.value) if tok.kind == "name" else None
+        post = self._postfix.get(tok.value) if tok.kind == "name" else None
         if post is not None and post[0] <= max_prec and left_prec <= (
                 post[0] - 1 if post[1] == "xf" else post[0]):
             return tok.value, post[0], post[1]
