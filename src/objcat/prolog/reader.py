@@ -99,7 +99,7 @@ class ReadClause:
     col: int
 
 
-def _run(goal: Generator | tuple):
+def _run(goal: Generator | tuple, reader: _Reader):
     """Run a parsing generator and every generator it yields (the sub-terms it asks for)
     with an explicit stack: each ``yield sub`` is a call, the value sent back its result
     (``yield (value,)`` hands back a value at once; the steps take such values without
@@ -107,7 +107,8 @@ def _run(goal: Generator | tuple):
     memory, not by Python's stack."""
     if type(goal) is tuple:  # a leaf nothing extends (a clause that is one atom)
         return goal[0]
-    stack, value = [goal], None
+    stack, depths, value = [goal], [], None
+    reader.depth = 0
     try:
         while True:
             try:
@@ -117,11 +118,14 @@ def _run(goal: Generator | tuple):
                 if not stack:
                     return done.value
                 value = done.value
+                reader.depth = depths.pop()
                 continue
             if type(sub) is tuple:  # a sub-term read without a frame of its own
                 value = sub[0]
                 continue
             stack.append(sub)
+            depths.append(reader.depth)
+            reader.depth = 0  # the new frame recurses afresh (its own chain in C)
             value = None
     finally:
         for gen in reversed(stack):  # after an error: let each frame clean up
@@ -129,6 +133,9 @@ def _run(goal: Generator | tuple):
 
 
 _NOT = object()  # no leaf here
+_SHALLOW = 150
+"""Steps this deep run each other by ``yield from`` (recursion, fast); deeper ones are
+handed to :func:`_run`, so Python's stack holds at most this many of them at a time."""
 _ENDS = {"args": (",", ")"), "list": (",", "]", "|"), None: (")", "}")}
 
 
@@ -141,6 +148,7 @@ class _Reader:
             self.ops["infix"], self.ops["prefix"], self.ops["postfix"])
         self.tokens: list[Token] = []
         self.i = 0
+        self.depth = 0  # steps running by yield from in the current _run frame
         self.contexts: list[str | None] = [None]  # what the term being read is part of
         self._line_starts = [0] + [m.end() for m in re.finditer("\n", text)]
 
@@ -339,7 +347,7 @@ class _Reader:
             self.varmap: dict[str, Var] = {}
             self.anon = 0
             self.contexts = [None]
-            term = _run(self.parse(1200))
+            term = _run(self.parse(1200), self)
             tok = self.next()
             if tok.kind != "end":
                 raise self.error(tok.pos, f"operator expected, found {self._show(tok)}")
@@ -455,11 +463,26 @@ class _Reader:
     def _parse(self, max_prec: int, leaf):
         if leaf is _NOT:
             sub = self.primary(max_prec)
-            left, left_prec = sub[0] if type(sub) is tuple else (yield sub)
+            if type(sub) is tuple:
+                left, left_prec = sub[0]
+            elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+                self.depth += 1
+                left, left_prec = yield from sub
+                self.depth -= 1
+            else:  # hand the sub-term to _run's explicit stack
+                left, left_prec = yield sub
         else:
             left, left_prec = leaf, 0
         sub = self._continue(left, left_prec, max_prec, None)
-        return sub[0][0] if type(sub) is tuple else (yield sub)[0]
+        if type(sub) is tuple:
+            result = sub[0]
+        elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+            self.depth += 1
+            result = yield from sub
+            self.depth -= 1
+        else:  # hand the sub-term to _run's explicit stack
+            result = yield sub
+        return result[0]
 
     def argument(self, context: str | None):
         """An argument (``args``), a list element (``list``) or a bracketed term (None).
@@ -474,7 +497,15 @@ class _Reader:
 
     def _argument(self, context: str | None, leaf):
         self.contexts.append(context)
-        term = yield self._parse(1200, leaf)
+        sub = self._parse(1200, leaf)
+        if type(sub) is tuple:
+            term = sub[0]
+        elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+            self.depth += 1
+            term = yield from sub
+            self.depth -= 1
+        else:  # hand the sub-term to _run's explicit stack
+            term = yield sub
         self.contexts.pop()
         return term
 
@@ -533,7 +564,14 @@ class _Reader:
             elif kind != "xfy":
                 ra = prec - 1 if kind[2] == "x" else prec
                 sub = self.parse(ra)
-                right = sub[0] if type(sub) is tuple else (yield sub)
+                if type(sub) is tuple:
+                    right = sub[0]
+                elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+                    self.depth += 1
+                    right = yield from sub
+                    self.depth -= 1
+                else:  # hand the sub-term to _run's explicit stack
+                    right = yield sub
                 left, left_prec = Struct(name, (left, right)), prec
             else:
                 operands, names = [left], [name]
@@ -541,12 +579,26 @@ class _Reader:
                     operand = self._leaf()
                     if operand is _NOT:
                         sub = self.primary(prec)
-                        operand, oprec = sub[0] if type(sub) is tuple else (yield sub)
+                        if type(sub) is tuple:
+                            operand, oprec = sub[0]
+                        elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+                            self.depth += 1
+                            operand, oprec = yield from sub
+                            self.depth -= 1
+                        else:  # hand the sub-term to _run's explicit stack
+                            operand, oprec = yield sub
                     else:
                         oprec = 0
                     if self._may_continue():
                         sub = self._continue(operand, oprec, prec, prec)
-                        operand, oprec = sub[0] if type(sub) is tuple else (yield sub)
+                        if type(sub) is tuple:
+                            operand, oprec = sub[0]
+                        elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+                            self.depth += 1
+                            operand, oprec = yield from sub
+                            self.depth -= 1
+                        else:  # hand the sub-term to _run's explicit stack
+                            operand, oprec = yield sub
                     operands.append(operand)
                     nxt = self._infix_op(self.peek())
                     if nxt is None or nxt[1] != prec or nxt[2] != "xfy" or oprec > prec - 1:
@@ -618,7 +670,14 @@ class _Reader:
     def _bracketed(self, close: str):
         """``( term )`` or ``{ term }`` after its opening bracket."""
         sub = self.argument(None)
-        term = sub[0] if type(sub) is tuple else (yield sub)
+        if type(sub) is tuple:
+            term = sub[0]
+        elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+            self.depth += 1
+            term = yield from sub
+            self.depth -= 1
+        else:  # hand the sub-term to _run's explicit stack
+            term = yield sub
         self.expect(close)
         return (term, 0) if close == ")" else (Struct("{}", (term,)), 0)
 
@@ -627,7 +686,15 @@ class _Reader:
         items = []
         while True:
             sub = self.argument("list")
-            items.append(sub[0] if type(sub) is tuple else (yield sub))
+            if type(sub) is tuple:
+                value = sub[0]
+            elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+                self.depth += 1
+                value = yield from sub
+                self.depth -= 1
+            else:  # hand the sub-term to _run's explicit stack
+                value = yield sub
+            items.append(value)
             tok = self.tokens[self.i]
             if not (tok.kind == "punct" and tok.value == ","):
                 break
@@ -636,13 +703,27 @@ class _Reader:
         if self.peek().kind == "punct" and self.peek().value == "|":
             self.next()
             sub = self.argument("list")
-            tail = sub[0] if type(sub) is tuple else (yield sub)
+            if type(sub) is tuple:
+                tail = sub[0]
+            elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+                self.depth += 1
+                tail = yield from sub
+                self.depth -= 1
+            else:  # hand the sub-term to _run's explicit stack
+                tail = yield sub
         self.expect("]")
         return make_list(items, tail), 0
 
     def _prefix_term(self, name: str, prec: int, arg_max: int):
         sub = self.parse(arg_max)
-        arg = sub[0] if type(sub) is tuple else (yield sub)
+        if type(sub) is tuple:
+            arg = sub[0]
+        elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+            self.depth += 1
+            arg = yield from sub
+            self.depth -= 1
+        else:  # hand the sub-term to _run's explicit stack
+            arg = yield sub
         return Struct(name, (arg,)), prec
 
     def _maybe_call(self, name):
@@ -657,7 +738,15 @@ class _Reader:
         args = []
         while True:
             sub = self.argument("args")
-            args.append(sub[0] if type(sub) is tuple else (yield sub))
+            if type(sub) is tuple:
+                value = sub[0]
+            elif self.depth < _SHALLOW:  # recurse (in C) while shallow
+                self.depth += 1
+                value = yield from sub
+                self.depth -= 1
+            else:  # hand the sub-term to _run's explicit stack
+                value = yield sub
+            args.append(value)
             tok = self.tokens[self.i]
             if not (tok.kind == "punct" and tok.value == ","):
                 break
