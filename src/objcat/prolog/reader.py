@@ -6,9 +6,11 @@ plus ALEPH's ``#``): facts, rules, directives, quoted atoms with escapes, number
 terms, ``%`` and ``/* */`` comments, and the file's own ``:- op(P, T, Name)`` directives.
 Errors are InputErrors whose source is ``file:line:col`` so an editor can jump to the spot.
 
-Input size is unbounded, so nothing here recurses on it: the parser's steps are
-generators run from an explicit stack (:func:`_run`), so a term 10,000 levels deep, an
-operator chain or a list of any length reads like a short one.
+Input size is unbounded, so Python's stack never grows with it: the parser's steps are
+generators. While fewer than ``_SHALLOW`` are active they run each other by ``yield from``
+(recursion that Python does in C: ordinary clauses read fast); a deeper one is handed to
+the explicit stack of :func:`_run`, so a term 10,000 levels deep, an operator chain or a
+list of any length reads like a short one.
 """
 
 from __future__ import annotations
@@ -100,11 +102,11 @@ class ReadClause:
 
 
 def _run(goal: Generator | tuple, reader: _Reader):
-    """Run a parsing generator and every generator it yields (the sub-terms it asks for)
-    with an explicit stack: each ``yield sub`` is a call, the value sent back its result
-    (``yield (value,)`` hands back a value at once; the steps take such values without
-    yielding them). So the depth of a term is bounded by
-    memory, not by Python's stack."""
+    """Run a parsing generator and every generator it yields (the sub-terms it asks for
+    once ``reader.depth`` steps are running by ``yield from``) with an explicit stack:
+    each ``yield sub`` is a call, the value sent back its result (``yield (value,)``
+    hands back a value at once; the steps take such values without yielding them). So
+    the depth of a term is bounded by memory, not by Python's stack."""
     if type(goal) is tuple:  # a leaf nothing extends (a clause that is one atom)
         return goal[0]
     stack, depths, value = [goal], [], None
