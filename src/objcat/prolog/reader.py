@@ -202,6 +202,8 @@ class _Reader:
                 else:
                     append(Token("end", ".", start, layout))
                 return pos
+            elif kind == "sym" or kind == "solo":
+                append(Token("name", value, start, layout))
             else:
                 append(self._token(kind, value, start, layout))
             layout = False
