@@ -13,6 +13,7 @@ from objcat.cli import main
 from objcat.errors import InputError
 from objcat.prolog import (
     Struct,
+    Var,
     format_term,
     is_ground,
     list_items,
@@ -124,6 +125,20 @@ def test_integers_of_any_length_read_and_write_back():
     assert negative == -big and hexa == 16 ** 5000 - 1
     assert format_term(big) == digits and format_term(negative) == "-" + digits
     assert parse_text(format_term(clause.term) + ".", "again.pl")[0].term == clause.term
+
+
+def test_a_clause_that_is_one_atom_number_or_variable_reads():
+    clauses = parse_text("a.\nX.\n1.\n'q'.\n", "leaf.pl")
+    assert [c.term for c in clauses[:1] + clauses[2:]] == ["a", 1, "q"]
+    assert isinstance(clauses[1].term, Var) and clauses[1].term.name == "X"
+
+
+def test_a_long_integer_out_of_place_is_a_syntax_error():
+    """The message names it by its length (repr refuses 4300 digits and more)."""
+    with pytest.raises(InputError, match="expected '\\)', found an integer of 4500 digits"):
+        parse_text("t(a " + "9" * 4500 + ").", "long.pl")
+    with pytest.raises(InputError, match="operator expected, found an integer of 4500 digits"):
+        parse_text("a " + "9" * 4500 + ".", "long.pl")
 
 
 @pytest.mark.parametrize("text, problem", [

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 from objcat.errors import InputError
 from objcat.io.files import read_text
-from objcat.prolog.numbers import int_from_digits
+from objcat.prolog.numbers import int_from_digits, int_text
 from objcat.prolog.ops import OpTable, default_ops
 from objcat.prolog.terms import NIL, PString, Struct, Var, list_items, make_list
 
@@ -319,6 +319,8 @@ class _Reader:
 
     @staticmethod
     def _show(tok: Token) -> str:
+        if tok.kind == "num" and type(tok.value) is int and abs(tok.value) >= 10 ** 40:
+            return f"an integer of {len(int_text(abs(tok.value)))} digits"  # repr refuses
         return {"eof": "end of file", "end": "'.'"}.get(tok.kind, repr(tok.value))
 
     def clauses(self) -> list[ReadClause]:
