@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import time
+import timeit
 
 from objcat.errors import InputError
 
@@ -39,12 +39,8 @@ def inputs() -> dict[str, str]:
 
 
 def median_ms(func, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        func()
-        times.append(1000 * (time.perf_counter() - start))
-    return round(statistics.median(times), 2)
+    """Median wall time of ``repeat`` single calls, in milliseconds."""
+    return round(1000 * statistics.median(timeit.repeat(func, number=1, repeat=repeat)), 2)
 
 
 def main() -> None:
