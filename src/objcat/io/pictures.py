@@ -105,3 +105,14 @@ def save_png(picture: np.ndarray, path: str | os.PathLike[str]) -> None:
     buffer = io.BytesIO()
     Image.fromarray(picture).save(buffer, format="PNG")
     atomic_write_bytes(path, buffer.getvalue())
+
+
+def save_figure(fig, path: str | os.PathLike[str]) -> None:
+    """A Matplotlib figure as a PNG, written atomically, and the figure closed (a long
+    evaluation draws many and pyplot keeps every open one)."""
+    from matplotlib import pyplot as plt
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    atomic_write_bytes(path, buffer.getvalue())

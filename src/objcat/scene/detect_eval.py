@@ -17,14 +17,13 @@ are matched one to one, highest IoU first, at IoU >= ``min_iou``.
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from objcat.io.atomic import atomic_write_bytes
+from objcat.io.pictures import save_figure
 from objcat.relational.truth import GroundTruth
 
 NONE = "none"  # confusion row: detections of nothing (or of an unlearned class)
@@ -150,7 +149,4 @@ def plot_confusion(rows: Sequence[str], cols: Sequence[str], matrix: np.ndarray,
                 color="white" if v > high / 2 else "black")
     ax.set_title(title or "plane-set detections (IoU >= 0.5)", fontsize=9)
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
-    plt.close(fig)
-    atomic_write_bytes(path, buffer.getvalue())
+    save_figure(fig, path)

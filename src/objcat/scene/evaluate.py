@@ -15,7 +15,6 @@ combined score for the (mapped) class.
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +23,7 @@ import numpy as np
 
 from objcat.cloud import Cloud
 from objcat.io import datasets
-from objcat.io.atomic import atomic_write_bytes
+from objcat.io.pictures import save_figure
 from objcat.relational.truth import GroundTruth
 from objcat.scene.pipeline import UNKNOWN, SceneResult
 from objcat.scenes.record import find_record, sidecar_path
@@ -231,7 +230,4 @@ def plot_pr_curves(curves: Mapping[str, dict], path: str | Path, title: str = ""
     if curves:
         ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
-    plt.close(fig)
-    atomic_write_bytes(path, buffer.getvalue())
+    save_figure(fig, path)

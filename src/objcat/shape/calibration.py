@@ -18,7 +18,6 @@ confidence per bin.
 
 from __future__ import annotations
 
-import io
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -130,7 +129,7 @@ def plot_reliability(curves: dict[str, dict], path: str | Path, title: str = "")
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    from objcat.io.atomic import atomic_write_bytes
+    from objcat.io.pictures import save_figure
 
     fig, ax = plt.subplots(figsize=(4.5, 4.2), dpi=100)
     ax.plot([0, 1], [0, 1], color="0.6", lw=1, ls="--", label="perfect")
@@ -147,10 +146,7 @@ def plot_reliability(curves: dict[str, dict], path: str | Path, title: str = "")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=7)
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
-    plt.close(fig)
-    atomic_write_bytes(path, buffer.getvalue())
+    save_figure(fig, path)
 
 
 def dumps(calibration: Calibration) -> str:
